@@ -1,0 +1,142 @@
+//! Adam (Kingma & Ba), as `torch.optim.Adam`, with optional global
+//! gradient-norm clipping as `torch.nn.utils.clip_grad_norm_`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{NnError, Scalar, Tensor};
+
+/// Adam hyper-parameters; defaults are PyTorch's with SAC's `lr = 3e-4`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdamConfig {
+    pub lr: f64,
+    pub beta1: f64,
+    pub beta2: f64,
+    pub eps: f64,
+    /// Rescale all gradients together when their global L2 norm exceeds this.
+    pub max_grad_norm: Option<f64>,
+}
+
+impl Default for AdamConfig {
+    fn default() -> Self {
+        Self { lr: 3e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8, max_grad_norm: None }
+    }
+}
+
+impl AdamConfig {
+    pub fn validate(&self) -> Result<(), NnError> {
+        let bad = |field: &str, value: f64, reason: &str| {
+            Err(NnError::Config { field: field.into(), value: value.to_string(), reason: reason.into() })
+        };
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return bad("lr", self.lr, "must be positive and finite");
+        }
+        for (field, b) in [("beta1", self.beta1), ("beta2", self.beta2)] {
+            if !(0.0..1.0).contains(&b) {
+                return bad(field, b, "must be in [0, 1)");
+            }
+        }
+        if !(self.eps > 0.0) {
+            return bad("eps", self.eps, "must be positive");
+        }
+        if let Some(c) = self.max_grad_norm {
+            if !(c > 0.0) {
+                return bad("max_grad_norm", c, "must be positive");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The moments and step count: everything a checkpoint needs to resume exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdamState<T = f32> {
+    pub step: u64,
+    pub m: Vec<Tensor<T>>,
+    pub v: Vec<Tensor<T>>,
+}
+
+/// Adam over a fixed list of parameters (a [`crate::Module`]'s `params()`).
+#[derive(Clone, Debug)]
+pub struct Adam<T = f32> {
+    config: AdamConfig,
+    state: AdamState<T>,
+}
+
+impl<T: Scalar> Adam<T> {
+    /// An optimiser for parameters of these shapes.
+    pub fn new(config: AdamConfig, params: &[&Tensor<T>]) -> Result<Self, NnError> {
+        config.validate()?;
+        let zeros = || params.iter().map(|p| Tensor::zeros(p.rows(), p.cols())).collect();
+        Ok(Self { config, state: AdamState { step: 0, m: zeros(), v: zeros() } })
+    }
+
+    pub fn config(&self) -> &AdamConfig {
+        &self.config
+    }
+
+    pub fn state(&self) -> &AdamState<T> {
+        &self.state
+    }
+
+    /// Restores moments saved from an optimiser over the same parameters.
+    pub fn set_state(&mut self, state: AdamState<T>) -> Result<(), NnError> {
+        let same = state.m.len() == self.state.m.len()
+            && state.v.len() == self.state.v.len()
+            && state.m.iter().zip(&self.state.m).all(|(a, b)| a.shape() == b.shape())
+            && state.v.iter().zip(&self.state.v).all(|(a, b)| a.shape() == b.shape());
+        if !same {
+            return Err(NnError::Shape("Adam state does not match the parameters".into()));
+        }
+        self.state = state;
+        Ok(())
+    }
+
+    /// One update. Returns the global gradient norm before clipping. A
+    /// non-finite gradient is an error and leaves the parameters untouched.
+    pub fn step(&mut self, params: Vec<&mut Tensor<T>>, grads: &[Tensor<T>]) -> Result<f64, NnError> {
+        if params.len() != grads.len() || params.len() != self.state.m.len() {
+            return Err(NnError::Shape(format!(
+                "Adam::step: {} params, {} grads, {} moments",
+                params.len(),
+                grads.len(),
+                self.state.m.len()
+            )));
+        }
+        let norm = grads.iter().map(Tensor::sum_squares).sum::<f64>().sqrt();
+        if !norm.is_finite() {
+            let name = grads.iter().position(|g| !g.is_finite()).map_or("?".into(), |i| format!("gradient {i}"));
+            return Err(NnError::NonFinite { name });
+        }
+        let clip = match self.config.max_grad_norm {
+            Some(max) if norm > max => max / (norm + 1e-6),
+            _ => 1.0,
+        };
+        for (i, p) in params.iter().enumerate() {
+            if p.shape() != grads[i].shape() || p.shape() != self.state.m[i].shape() {
+                return Err(NnError::Shape(format!(
+                    "Adam::step: param {i} is {:?}, grad {:?}, moment {:?}",
+                    p.shape(),
+                    grads[i].shape(),
+                    self.state.m[i].shape()
+                )));
+            }
+        }
+        self.state.step += 1;
+        let t = self.state.step as i32;
+        let c = &self.config;
+        let step_size = T::from_f64(c.lr / (1.0 - c.beta1.powi(t)));
+        let bias2_sqrt = T::from_f64((1.0 - c.beta2.powi(t)).sqrt());
+        let (b1, b2, eps, clip) = (T::from_f64(c.beta1), T::from_f64(c.beta2), T::from_f64(c.eps), T::from_f64(clip));
+        for (i, p) in params.into_iter().enumerate() {
+            let (m, v) = (self.state.m[i].data_mut(), self.state.v[i].data_mut());
+            for (j, (pj, &gj)) in p.data_mut().iter_mut().zip(grads[i].data()).enumerate() {
+                let g = gj * clip;
+                m[j] = b1 * m[j] + (T::ONE - b1) * g;
+                v[j] = b2 * v[j] + (T::ONE - b2) * g * g;
+                *pj -= step_size * m[j] / (v[j].sqrt() / bias2_sqrt + eps);
+            }
+        }
+        Ok(norm)
+    }
+}

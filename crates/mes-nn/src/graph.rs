@@ -1,0 +1,151 @@
+//! The tape: a record of tensor operations and their reverse-mode gradients.
+//!
+//! Build a loss by calling ops on a [`Graph`]; every op appends a node to the
+//! tape, so the tape is already in topological order and [`Graph::backward`]
+//! walks it once from the end. Parameters are *borrowed*, not copied
+//! ([`Graph::param`]): a forward pass of a 1.6 MB network costs no weight
+//! copies. Nodes that no parameter feeds into get no gradient, so frozen
+//! networks (e.g. Q in the policy loss) cost only their forward pass and the
+//! product that carries the gradient through them.
+
+use std::borrow::Cow;
+
+use crate::ops::Op;
+use crate::{NnError, Scalar, Tensor};
+
+/// A handle to a node of one [`Graph`]. Only meaningful for the graph that made it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Var(pub(crate) usize);
+
+/// A tape of operations with their values and, after [`Graph::backward`], gradients.
+#[derive(Debug, Default)]
+pub struct Graph<'a, T: Scalar = f32> {
+    values: Vec<Cow<'a, Tensor<T>>>,
+    ops: Vec<Op<T>>,
+    needs_grad: Vec<bool>,
+    grads: Vec<Option<Tensor<T>>>,
+}
+
+impl<'a, T: Scalar> Graph<'a, T> {
+    pub fn new() -> Self {
+        Self { values: Vec::new(), ops: Vec::new(), needs_grad: Vec::new(), grads: Vec::new() }
+    }
+
+    /// Number of nodes on the tape.
+    pub fn len(&self) -> usize {
+        self.values.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Data that receives no gradient (observations, targets), owned by the graph.
+    pub fn input(&mut self, value: Tensor<T>) -> Var {
+        self.push_leaf(Cow::Owned(value), false)
+    }
+
+    /// A borrowed tensor that receives no gradient (a frozen network's weights).
+    pub fn constant(&mut self, value: &'a Tensor<T>) -> Var {
+        self.push_leaf(Cow::Borrowed(value), false)
+    }
+
+    /// A borrowed parameter whose gradient [`Graph::backward`] computes.
+    pub fn param(&mut self, value: &'a Tensor<T>) -> Var {
+        self.push_leaf(Cow::Borrowed(value), true)
+    }
+
+    /// [`Graph::param`] for every tensor, in order.
+    pub fn params(&mut self, values: impl IntoIterator<Item = &'a Tensor<T>>) -> Vec<Var> {
+        values.into_iter().map(|v| self.param(v)).collect()
+    }
+
+    /// [`Graph::constant`] for every tensor, in order.
+    pub fn constants(&mut self, values: impl IntoIterator<Item = &'a Tensor<T>>) -> Vec<Var> {
+        values.into_iter().map(|v| self.constant(v)).collect()
+    }
+
+    /// The value of a node.
+    pub fn value(&self, v: Var) -> &Tensor<T> {
+        &self.values[v.0]
+    }
+
+    /// The gradient of the last [`Graph::backward`]'s loss with respect to `v`;
+    /// `None` when no parameter feeds into `v` or nothing reached it.
+    pub fn grad(&self, v: Var) -> Option<&Tensor<T>> {
+        self.grads.get(v.0).and_then(Option::as_ref)
+    }
+
+    /// Takes the gradients of `vars` out of the graph, zeros where none reached.
+    pub fn take_grads(&mut self, vars: &[Var]) -> Vec<Tensor<T>> {
+        vars.iter()
+            .map(|v| {
+                let (rows, cols) = self.values[v.0].shape();
+                self.grads.get_mut(v.0).and_then(Option::take).unwrap_or_else(|| Tensor::zeros(rows, cols))
+            })
+            .collect()
+    }
+
+    fn push_leaf(&mut self, value: Cow<'a, Tensor<T>>, needs_grad: bool) -> Var {
+        self.values.push(value);
+        self.ops.push(Op::Leaf);
+        self.needs_grad.push(needs_grad);
+        Var(self.values.len() - 1)
+    }
+
+    /// Appends the result of an op; it needs a gradient if any input does.
+    pub(crate) fn push(&mut self, value: Tensor<T>, op: Op<T>) -> Var {
+        let mut needs = false;
+        op.for_each_input(|v| needs |= self.needs_grad[v.0]);
+        self.values.push(Cow::Owned(value));
+        self.ops.push(op);
+        self.needs_grad.push(needs);
+        Var(self.values.len() - 1)
+    }
+
+    /// Reverse-mode sweep from a `1 x 1` loss, filling [`Graph::grad`].
+    pub fn backward(&mut self, loss: Var) -> Result<(), NnError> {
+        let shape = self.values[loss.0].shape();
+        if shape != (1, 1) {
+            return Err(NnError::Shape(format!("backward needs a 1x1 loss, got {}x{}", shape.0, shape.1)));
+        }
+        self.grads = (0..self.values.len()).map(|_| None).collect();
+        self.grads[loss.0] = Some(Tensor::scalar(T::ONE));
+        for i in (0..=loss.0).rev() {
+            if !self.needs_grad[i] || matches!(self.ops[i], Op::Leaf) {
+                continue;
+            }
+            let Some(g) = self.grads[i].take() else { continue };
+            let mut bp = Backprop { values: &self.values, needs_grad: &self.needs_grad, grads: &mut self.grads };
+            self.ops[i].backward(&self.values[i], &g, &mut bp);
+            self.grads[i] = Some(g);
+        }
+        Ok(())
+    }
+}
+
+/// What an op's backward rule sees: input values and gradient accumulators.
+pub(crate) struct Backprop<'g, 'a, T: Scalar> {
+    values: &'g [Cow<'a, Tensor<T>>],
+    needs_grad: &'g [bool],
+    grads: &'g mut [Option<Tensor<T>>],
+}
+
+impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
+    pub(crate) fn value(&self, v: Var) -> &'g Tensor<T> {
+        &self.values[v.0]
+    }
+
+    /// Whether `v` wants a gradient; rules skip the work otherwise.
+    pub(crate) fn wants(&self, v: Var) -> bool {
+        self.needs_grad[v.0]
+    }
+
+    /// The gradient accumulator of `v` (zeros the first time), to add into.
+    /// Input values stay readable meanwhile through [`Backprop::value`], whose
+    /// borrow is of the tape, not of `self`.
+    pub(crate) fn slot(&mut self, v: Var) -> &mut Tensor<T> {
+        let (rows, cols) = self.values[v.0].shape();
+        self.grads[v.0].get_or_insert_with(|| Tensor::zeros(rows, cols))
+    }
+}

@@ -1,0 +1,225 @@
+//! Networks in safetensors files.
+//!
+//! Tensors are f32, 2-D `[rows, cols]` exactly as in memory (weights
+//! `[in, out]`, biases `[1, out]`), named as [`Module::param_names`] says
+//! (`expert.0.layers.1.weight`). The metadata holds `format = "mes"`, the
+//! network `kind` and its `config` as JSON: layer sizes, activations and
+//! input indices, so a file alone rebuilds the network. Files are written
+//! atomically: a temporary file beside the target, then a rename.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+use serde::{Deserialize, Serialize};
+
+use crate::{BehaviourNet, MelaNet, Mlp, MlpConfig, MoeNet, Module, Network, NnError, Tensor};
+
+/// A network that a file can rebuild: its kind and its config.
+pub trait Persist: Module<f32> + Sized {
+    /// Written to the metadata `kind` and checked on load.
+    const KIND: &'static str;
+    fn config_json(&self) -> String;
+    /// An all-zero network of the shape the JSON describes.
+    fn zeros_from_config(json: &str) -> Result<Self, String>;
+}
+
+impl Persist for Mlp<f32> {
+    const KIND: &'static str = "mlp";
+
+    fn config_json(&self) -> String {
+        serde_json::to_string(self.config()).expect("config serialises")
+    }
+
+    fn zeros_from_config(json: &str) -> Result<Self, String> {
+        let config: MlpConfig = serde_json::from_str(json).map_err(|e| e.to_string())?;
+        Mlp::zeros(config).map_err(|e| e.to_string())
+    }
+}
+
+/// Gate and experts, each with its own shape and inputs: the file config of
+/// [`MelaNet`] and [`MoeNet`].
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartsConfig {
+    obs_dim: usize,
+    gate: MlpConfig,
+    gate_inputs: Vec<usize>,
+    experts: Vec<MlpConfig>,
+    expert_inputs: Vec<Vec<usize>>,
+}
+
+type Parts = (usize, BehaviourNet<f32>, Vec<Mlp<f32>>, Vec<Vec<usize>>);
+
+impl PartsConfig {
+    fn of(obs_dim: usize, gate: &BehaviourNet<f32>, experts: &[Mlp<f32>], inputs: &[Vec<usize>]) -> String {
+        let c = PartsConfig {
+            obs_dim,
+            gate: gate.mlp().config().clone(),
+            gate_inputs: gate.inputs().to_vec(),
+            experts: experts.iter().map(|e| e.config().clone()).collect(),
+            expert_inputs: inputs.to_vec(),
+        };
+        serde_json::to_string(&c).expect("config serialises")
+    }
+
+    fn zeros(json: &str) -> Result<Parts, String> {
+        let c: PartsConfig = serde_json::from_str(json).map_err(|e| e.to_string())?;
+        let gate = Mlp::zeros(c.gate).map_err(|e| e.to_string())?;
+        let gate = BehaviourNet::new(gate, c.gate_inputs, c.obs_dim).map_err(|e| e.to_string())?;
+        let experts = c.experts.into_iter().map(Mlp::zeros).collect::<Result<Vec<_>, _>>().map_err(|e| e.to_string())?;
+        Ok((c.obs_dim, gate, experts, c.expert_inputs))
+    }
+}
+
+impl Persist for MelaNet<f32> {
+    const KIND: &'static str = "mela";
+
+    fn config_json(&self) -> String {
+        PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs())
+    }
+
+    fn zeros_from_config(json: &str) -> Result<Self, String> {
+        let (obs, gate, experts, inputs) = PartsConfig::zeros(json)?;
+        MelaNet::from_parts(obs, gate, experts, inputs).map_err(|e| e.to_string())
+    }
+}
+
+impl Persist for MoeNet<f32> {
+    const KIND: &'static str = "moe";
+
+    fn config_json(&self) -> String {
+        PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs())
+    }
+
+    fn zeros_from_config(json: &str) -> Result<Self, String> {
+        let (obs, gate, experts, inputs) = PartsConfig::zeros(json)?;
+        MoeNet::from_parts(obs, gate, experts, inputs).map_err(|e| e.to_string())
+    }
+}
+
+fn bytes_of(t: &Tensor<f32>) -> Vec<u8> {
+    t.data().iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// The file contents for `net`, with `extra` metadata entries added.
+pub fn save_bytes<N: Persist>(net: &N, extra: &[(&str, &str)]) -> Result<Vec<u8>, NnError> {
+    let names = net.param_names();
+    let buffers: Vec<(Vec<u8>, Vec<usize>)> =
+        net.params().iter().map(|t| (bytes_of(t), vec![t.rows(), t.cols()])).collect();
+    let views = names
+        .iter()
+        .zip(&buffers)
+        .map(|(n, (b, shape))| {
+            TensorView::new(Dtype::F32, shape.clone(), b).map(|v| (n.clone(), v))
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })?;
+    let mut meta = HashMap::from([
+        ("format".to_string(), "mes".to_string()),
+        ("kind".to_string(), N::KIND.to_string()),
+        ("config".to_string(), net.config_json()),
+    ]);
+    meta.extend(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())));
+    safetensors::serialize(views, Some(meta)).map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })
+}
+
+/// Writes `net` to `path` atomically (temporary file, then rename).
+pub fn save<N: Persist>(net: &N, path: &Path) -> Result<(), NnError> {
+    if let Some(name) = net.params().iter().zip(net.param_names()).find(|(t, _)| !t.is_finite()).map(|(_, n)| n) {
+        return Err(NnError::NonFinite { name });
+    }
+    let bytes = save_bytes(net, &[])?;
+    write_atomic(path, &bytes)
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a
+/// crash leaves either the old file or the new one, never half of one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), NnError> {
+    let io = |source| NnError::Io { path: path.to_path_buf(), source };
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    {
+        use std::io::Write;
+        let mut f = std::fs::File::create(&tmp).map_err(io)?;
+        f.write_all(bytes).map_err(io)?;
+        f.sync_all().map_err(io)?;
+    }
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Reads a network of kind `N` from `path`.
+pub fn load<N: Persist>(path: &Path) -> Result<N, NnError> {
+    let bytes = std::fs::read(path).map_err(|source| NnError::Io { path: path.to_path_buf(), source })?;
+    load_bytes(&bytes, path)
+}
+
+/// [`load`] from bytes; `path` only names the source in errors.
+pub fn load_bytes<N: Persist>(bytes: &[u8], path: &Path) -> Result<N, NnError> {
+    let file = parse(bytes, path)?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| format_error(path, e))?;
+    let meta = header.metadata().clone().unwrap_or_default();
+    let get = |key: &str| {
+        meta.get(key).cloned().ok_or_else(|| NnError::Metadata { path: path.into(), message: format!("no `{key}` entry") })
+    };
+    let kind = get("kind")?;
+    if kind != N::KIND {
+        return Err(NnError::Metadata { path: path.into(), message: format!("kind is `{kind}`, expected `{}`", N::KIND) });
+    }
+    let mut net = N::zeros_from_config(&get("config")?)
+        .map_err(|message| NnError::Metadata { path: path.into(), message: format!("config: {message}") })?;
+    fill(&mut net, &file, path)?;
+    Ok(net)
+}
+
+/// Overwrites the parameters of an existing `net` with those in a file,
+/// checking every name and shape against `net`.
+pub fn load_params_into<M: Module<f32>>(net: &mut M, bytes: &[u8], path: &Path) -> Result<(), NnError> {
+    let file = parse(bytes, path)?;
+    fill(net, &file, path)
+}
+
+fn format_error(path: &Path, e: safetensors::SafeTensorError) -> NnError {
+    NnError::Format { path: path.into(), message: e.to_string() }
+}
+
+fn parse<'b>(bytes: &'b [u8], path: &Path) -> Result<SafeTensors<'b>, NnError> {
+    SafeTensors::deserialize(bytes).map_err(|e| format_error(path, e))
+}
+
+fn fill<M: Module<f32>>(net: &mut M, file: &SafeTensors<'_>, path: &Path) -> Result<(), NnError> {
+    let names = net.param_names();
+    if let Some(extra) = file.names().into_iter().find(|n| !names.iter().any(|m| m == n)) {
+        return Err(NnError::Metadata { path: path.into(), message: format!("unexpected tensor `{extra}`") });
+    }
+    for (name, param) in names.iter().zip(net.params_mut()) {
+        let view = file
+            .tensor(name)
+            .map_err(|_| NnError::MissingTensor { path: path.into(), name: name.clone() })?;
+        let expected = vec![param.rows(), param.cols()];
+        if view.shape() != expected.as_slice() {
+            return Err(NnError::TensorShape {
+                path: path.into(),
+                name: name.clone(),
+                expected,
+                found: view.shape().to_vec(),
+            });
+        }
+        if view.dtype() != Dtype::F32 {
+            return Err(NnError::TensorDtype {
+                path: path.into(),
+                name: name.clone(),
+                expected: "F32".into(),
+                found: format!("{:?}", view.dtype()),
+            });
+        }
+        for (dst, chunk) in param.data_mut().iter_mut().zip(view.data().chunks_exact(4)) {
+            *dst = f32::from_le_bytes(chunk.try_into().expect("4 bytes"));
+        }
+        if !param.is_finite() {
+            return Err(NnError::NonFinite { name: format!("{}: {name}", path.display()) });
+        }
+    }
+    Ok(())
+}

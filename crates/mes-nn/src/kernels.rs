@@ -1,0 +1,82 @@
+//! Hand-written batch-1 kernels for the 25 Hz control path.
+//!
+//! A general GEMM spends most of a 1-row product on dispatch and packing,
+//! so the batch-1 forward passes use this matrix-vector kernel instead. It is
+//! compiled for AVX-512, AVX2+FMA and plain x86-64 and picked at run time
+//! (multiversion), so a binary built on one machine runs on any other.
+
+use multiversion::multiversion;
+use multiversion::target::target_cfg_f;
+
+/// Columns handled per pass: 128 f32 = 8 AVX-512 accumulators, enough
+/// independent FMA chains to hide the FMA latency.
+const BLOCK: usize = 128;
+
+/// `y += scale * x^T W` for a row-major `W` of `x.len() x y.len()`.
+///
+/// Does not allocate. `scale` lets MELA blend expert `i` with weight
+/// `alpha_i` in the same pass (eq. 15) instead of in a second sweep.
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+pub(crate) fn gemv_acc(y: &mut [f32], x: &[f32], w: &[f32], scale: f32) {
+    let (k, n) = (x.len(), y.len());
+    assert_eq!(w.len(), k * n, "gemv_acc: {k}x{n} weights, got {}", w.len());
+    let fma = target_cfg_f!(target_feature = "fma");
+    let mut c0 = 0;
+    while c0 + BLOCK <= n {
+        let mut acc = [0.0f32; BLOCK];
+        acc.copy_from_slice(&y[c0..c0 + BLOCK]);
+        for (j, &xj) in x.iter().enumerate() {
+            let s = scale * xj;
+            let row: &[f32; BLOCK] = w[j * n + c0..j * n + c0 + BLOCK].try_into().expect("block");
+            if fma {
+                for t in 0..BLOCK {
+                    acc[t] = s.mul_add(row[t], acc[t]);
+                }
+            } else {
+                for t in 0..BLOCK {
+                    acc[t] += s * row[t];
+                }
+            }
+        }
+        y[c0..c0 + BLOCK].copy_from_slice(&acc);
+        c0 += BLOCK;
+    }
+    if c0 < n {
+        let tail = &mut y[c0..];
+        for (j, &xj) in x.iter().enumerate() {
+            let s = scale * xj;
+            let row = &w[j * n + c0..(j + 1) * n];
+            for (yt, &wt) in tail.iter_mut().zip(row) {
+                *yt = if fma { s.mul_add(wt, *yt) } else { *yt + s * wt };
+            }
+        }
+    }
+}
+
+/// `y += scale * x` element-wise.
+pub(crate) fn axpy(y: &mut [f32], x: &[f32], scale: f32) {
+    for (yi, &xi) in y.iter_mut().zip(x) {
+        *yi += scale * xi;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gemv_matches_naive_for_blocked_and_tail_widths() {
+        for (k, n) in [(3, 5), (48, 256), (7, 130), (256, 12)] {
+            let x: Vec<f32> = (0..k).map(|i| (i as f32 * 0.37).sin()).collect();
+            let w: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
+            let mut y: Vec<f32> = (0..n).map(|i| i as f32 * 0.01).collect();
+            let mut expected = y.clone();
+            for (c, e) in expected.iter_mut().enumerate() {
+                *e += 0.5 * (0..k).map(|j| x[j] * w[j * n + c]).sum::<f32>();
+            }
+            gemv_acc(&mut y, &x, &w, 0.5);
+            let err = y.iter().zip(&expected).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+            assert!(err < 1e-4, "k={k} n={n}: max error {err}");
+        }
+    }
+}

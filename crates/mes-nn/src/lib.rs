@@ -1,0 +1,45 @@
+//! mes-nn: the neural networks of Multi-Expert Synthesis.
+//!
+//! - [`Tensor`]: a 2-D row-major tensor (rows = batch) whose products run on faer.
+//! - [`Graph`]: a tape for reverse-mode autodiff; every op has a
+//!   finite-difference gradient check in f64 (the code is generic over [`Scalar`]).
+//! - [`Mlp`], [`Adam`], [`polyak_update`]: the building blocks of SAC.
+//! - [`MelaNet`] (eq. 15, gate outputs blend expert *parameters*) and
+//!   [`MoeNet`] (eq. 17, gate outputs blend expert *actions*), each with a
+//!   [`BehaviourNet`] gate; [`Mlp::augment`] grows an expert (eq. 16).
+//! - `forward_into`: batch-1 inference without allocation, for the 25 Hz loop.
+//! - [`save`] / [`load`]: safetensors files with the network config in the metadata.
+
+mod adam;
+mod augment;
+mod behaviour;
+mod error;
+mod graph;
+mod init;
+mod io;
+mod kernels;
+mod linear;
+mod matmul;
+mod mela;
+mod mlp;
+mod moe;
+mod module;
+mod ops;
+mod scalar;
+mod tensor;
+
+pub use adam::{Adam, AdamConfig, AdamState};
+pub use augment::AugmentSpec;
+pub use behaviour::{BehaviourNet, GateWorkspace, MultiExpertConfig};
+pub use error::NnError;
+pub use graph::{Graph, Var};
+pub use init::{Rng, seeded_rng, uniform};
+pub use io::{Persist, load, load_bytes, load_params_into, save, save_bytes, write_atomic};
+pub use linear::Linear;
+pub use matmul::{PARALLEL_MIN_FLOPS, set_threads, threads};
+pub use mela::{MelaNet, MelaWorkspace};
+pub use mlp::{Activation, Mlp, MlpConfig, MlpWorkspace};
+pub use moe::{MoeNet, MoeWorkspace};
+pub use module::{Module, Network, polyak_update};
+pub use scalar::Scalar;
+pub use tensor::Tensor;

@@ -1,0 +1,227 @@
+//! The multi-layer perceptron: every expert, critic and gate in mes.
+
+use serde::{Deserialize, Serialize};
+
+use crate::graph::{Graph, Var};
+use crate::init::Rng;
+use crate::kernels::gemv_acc;
+use crate::{Linear, Module, Network, NnError, Scalar, Tensor};
+
+/// Element-wise activation of a layer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Activation {
+    Identity,
+    Relu,
+    Tanh,
+}
+
+impl Activation {
+    pub(crate) fn apply_graph<T: Scalar>(self, g: &mut Graph<'_, T>, x: Var) -> Var {
+        match self {
+            Activation::Identity => x,
+            Activation::Relu => g.relu(x),
+            Activation::Tanh => g.tanh(x),
+        }
+    }
+
+    pub(crate) fn apply_in_place(self, x: &mut [f32]) {
+        match self {
+            Activation::Identity => {}
+            Activation::Relu => x.iter_mut().for_each(|v| *v = v.max(0.0)),
+            Activation::Tanh => x.iter_mut().for_each(|v| *v = v.tanh()),
+        }
+    }
+}
+
+/// Shape of an MLP: `sizes = [in, hidden.., out]` (the paper: `[n, 256, 256, m]`).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MlpConfig {
+    pub sizes: Vec<usize>,
+    /// Activation after every hidden layer.
+    pub hidden: Activation,
+    /// Activation after the last layer (`identity` for critics and gates).
+    #[serde(default = "identity")]
+    pub output: Activation,
+}
+
+fn identity() -> Activation {
+    Activation::Identity
+}
+
+impl MlpConfig {
+    /// `[input, 256, 256, output]` with ReLU, as every network in the paper (section 5.1).
+    pub fn paper(input: usize, output: usize) -> Self {
+        Self { sizes: vec![input, 256, 256, output], hidden: Activation::Relu, output: Activation::Identity }
+    }
+
+    pub fn validate(&self) -> Result<(), NnError> {
+        if self.sizes.len() < 2 {
+            return Err(NnError::Config {
+                field: "sizes".into(),
+                value: format!("{:?}", self.sizes),
+                reason: "needs at least an input and an output size".into(),
+            });
+        }
+        if let Some(i) = self.sizes.iter().position(|&s| s == 0) {
+            return Err(NnError::Config {
+                field: format!("sizes[{i}]"),
+                value: "0".into(),
+                reason: "layer sizes must be positive".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Widest layer, for workspace sizing.
+    pub fn max_width(&self) -> usize {
+        self.sizes.iter().copied().max().unwrap_or(0)
+    }
+}
+
+/// A stack of [`Linear`] layers with activations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mlp<T = f32> {
+    config: MlpConfig,
+    layers: Vec<Linear<T>>,
+}
+
+impl<T: Scalar> Mlp<T> {
+    /// A seeded, PyTorch-like initialised network.
+    pub fn new(config: MlpConfig, rng: &mut Rng) -> Result<Self, NnError> {
+        config.validate()?;
+        let layers = config.sizes.windows(2).map(|w| Linear::new(w[0], w[1], rng)).collect();
+        Ok(Self { config, layers })
+    }
+
+    /// An all-zero network of this shape.
+    pub fn zeros(config: MlpConfig) -> Result<Self, NnError> {
+        config.validate()?;
+        let layers = config.sizes.windows(2).map(|w| Linear::zeros(w[0], w[1])).collect();
+        Ok(Self { config, layers })
+    }
+
+    /// Wraps given layers, checking that consecutive sizes fit.
+    pub fn from_layers(config: MlpConfig, layers: Vec<Linear<T>>) -> Result<Self, NnError> {
+        config.validate()?;
+        let fits = layers.len() + 1 == config.sizes.len()
+            && layers.iter().zip(config.sizes.windows(2)).all(|(l, w)| {
+                l.weight.shape() == (w[0], w[1]) && l.bias.shape() == (1, w[1])
+            });
+        if !fits {
+            return Err(NnError::Shape(format!("layers do not match sizes {:?}", config.sizes)));
+        }
+        Ok(Self { config, layers })
+    }
+
+    pub fn config(&self) -> &MlpConfig {
+        &self.config
+    }
+
+    pub fn layers(&self) -> &[Linear<T>] {
+        &self.layers
+    }
+
+    pub fn layers_mut(&mut self) -> &mut [Linear<T>] {
+        &mut self.layers
+    }
+
+    /// Activation after layer `l`.
+    pub fn activation(&self, l: usize) -> Activation {
+        if l + 1 == self.layers.len() { self.config.output } else { self.config.hidden }
+    }
+
+    /// Converts the element type (f32 nets to f64 for gradient checks).
+    pub fn cast<U: Scalar>(&self) -> Mlp<U> {
+        let layers = self
+            .layers
+            .iter()
+            .map(|l| Linear { weight: l.weight.cast(), bias: l.bias.cast() })
+            .collect();
+        Mlp { config: self.config.clone(), layers }
+    }
+}
+
+impl<T: Scalar> Module<T> for Mlp<T> {
+    fn params(&self) -> Vec<&Tensor<T>> {
+        self.layers.iter().flat_map(|l| [&l.weight, &l.bias]).collect()
+    }
+
+    fn params_mut(&mut self) -> Vec<&mut Tensor<T>> {
+        self.layers.iter_mut().flat_map(|l| [&mut l.weight, &mut l.bias]).collect()
+    }
+
+    fn param_names(&self) -> Vec<String> {
+        (0..self.layers.len())
+            .flat_map(|l| [format!("layers.{l}.weight"), format!("layers.{l}.bias")])
+            .collect()
+    }
+}
+
+impl<T: Scalar> Network<T> for Mlp<T> {
+    fn input_dim(&self) -> usize {
+        self.config.sizes[0]
+    }
+
+    fn output_dim(&self) -> usize {
+        *self.config.sizes.last().expect("validated")
+    }
+
+    fn forward(&self, g: &mut Graph<'_, T>, params: &[Var], x: Var) -> Var {
+        assert_eq!(params.len(), 2 * self.layers.len(), "Mlp::forward: wrong number of param vars");
+        let mut h = x;
+        for l in 0..self.layers.len() {
+            let z = Linear::forward(g, params[2 * l], params[2 * l + 1], h);
+            h = self.activation(l).apply_graph(g, z);
+        }
+        h
+    }
+}
+
+/// Preallocated buffers for [`Mlp::forward_into`].
+#[derive(Clone, Debug)]
+pub struct MlpWorkspace {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
+impl MlpWorkspace {
+    pub fn new(config: &MlpConfig) -> Self {
+        let w = config.max_width();
+        Self { a: vec![0.0; w], b: vec![0.0; w] }
+    }
+}
+
+impl Mlp<f32> {
+    /// Batch-1 inference without allocation: `out = net(x)`.
+    ///
+    /// # Panics
+    /// If `x`, `out` or `ws` do not fit this network.
+    pub fn forward_into(&self, x: &[f32], ws: &mut MlpWorkspace, out: &mut [f32]) {
+        assert_eq!(x.len(), self.input_dim(), "Mlp::forward_into: input width");
+        assert_eq!(out.len(), self.output_dim(), "Mlp::forward_into: output width");
+        let MlpWorkspace { a, b } = ws;
+        a[..x.len()].copy_from_slice(x);
+        let mut width = x.len();
+        for (l, layer) in self.layers.iter().enumerate() {
+            let n = layer.fan_out();
+            let y = &mut b[..n];
+            y.copy_from_slice(layer.bias.data());
+            gemv_acc(y, &a[..width], layer.weight.data(), 1.0);
+            self.activation(l).apply_in_place(y);
+            std::mem::swap(a, b);
+            width = n;
+        }
+        out.copy_from_slice(&a[..width]);
+    }
+
+    /// Batched inference without a tape (allocates its activations).
+    pub fn forward_batch(&self, x: &Tensor<f32>) -> Tensor<f32> {
+        let mut g = Graph::new();
+        let p = g.constants(self.params());
+        let xv = g.constant(x);
+        let y = self.forward(&mut g, &p, xv);
+        g.value(y).clone()
+    }
+}

@@ -1,0 +1,49 @@
+//! What every network offers: its parameters in a fixed order, and a
+//! forward pass on the tape.
+
+use crate::graph::{Graph, Var};
+use crate::{Scalar, Tensor};
+
+/// Something with parameters in a fixed order.
+///
+/// Invariant: `params`, `params_mut` and `param_names` list the same
+/// tensors in the same order; [`Network::forward`] takes their vars in it.
+pub trait Module<T: Scalar> {
+    fn params(&self) -> Vec<&Tensor<T>>;
+    fn params_mut(&mut self) -> Vec<&mut Tensor<T>>;
+    /// File names of the parameters, e.g. `expert.0.layers.1.weight`.
+    fn param_names(&self) -> Vec<String>;
+
+    /// Total number of scalars.
+    fn num_params(&self) -> usize {
+        self.params().iter().map(|p| p.len()).sum()
+    }
+}
+
+/// A differentiable map from observation rows (`B x input_dim`) to outputs
+/// (`B x output_dim`): what SAC's actor and critics are generic over.
+pub trait Network<T: Scalar>: Module<T> {
+    /// Width of the observation rows it reads (it may read only some columns).
+    fn input_dim(&self) -> usize;
+    fn output_dim(&self) -> usize;
+    /// The forward pass on the tape; `params` are this network's parameters
+    /// as vars, from [`Graph::params`] (trained) or [`Graph::constants`] (frozen).
+    fn forward(&self, g: &mut Graph<'_, T>, params: &[Var], x: Var) -> Var;
+}
+
+/// Polyak averaging of a target network: `target <- (1 - tau) target + tau source`.
+///
+/// # Panics
+/// If the two networks' parameters differ in number or shape.
+pub fn polyak_update<T: Scalar, M: Module<T>>(target: &mut M, source: &M, tau: T) {
+    let src = source.params();
+    let dst = target.params_mut();
+    assert_eq!(src.len(), dst.len(), "polyak_update: parameter lists differ");
+    let keep = T::ONE - tau;
+    for (d, s) in dst.into_iter().zip(src) {
+        assert_eq!(d.shape(), s.shape(), "polyak_update: shapes differ");
+        for (di, &si) in d.data_mut().iter_mut().zip(s.data()) {
+            *di = keep * *di + tau * si;
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! The differentiable operations: each file adds ops to [`Graph`] and holds
+//! their backward rules. Shape mismatches are programming errors and panic
+//! with both shapes; data (observations, files) is validated at the edges.
+
+mod binary;
+mod columns;
+mod matmul;
+pub(crate) mod mix;
+mod reduce;
+pub(crate) mod softmax;
+mod unary;
+
+#[cfg(test)]
+mod gradcheck;
+
+use crate::graph::{Backprop, Var};
+use crate::{Scalar, Tensor};
+
+/// One recorded operation and its inputs.
+#[derive(Debug)]
+pub(crate) enum Op<T> {
+    Leaf,
+    MatMul(Var, Var),
+    Binary(binary::BinaryKind, Var, Var),
+    Min(Var, Var),
+    Unary(unary::UnaryKind<T>, Var),
+    Softmax(Var),
+    LogSoftmax(Var),
+    Reduce(reduce::ReduceKind, Var),
+    Concat(Vec<Var>),
+    Slice(Var, usize),
+    Gather(Var, Vec<usize>),
+    Mix(Var, Vec<Var>),
+}
+
+impl<T: Scalar> Op<T> {
+    pub(crate) fn for_each_input(&self, mut f: impl FnMut(Var)) {
+        match self {
+            Op::Leaf => {}
+            Op::MatMul(a, b) | Op::Binary(_, a, b) | Op::Min(a, b) => {
+                f(*a);
+                f(*b);
+            }
+            Op::Unary(_, a)
+            | Op::Softmax(a)
+            | Op::LogSoftmax(a)
+            | Op::Reduce(_, a)
+            | Op::Slice(a, _)
+            | Op::Gather(a, _) => f(*a),
+            Op::Concat(xs) => xs.iter().copied().for_each(f),
+            Op::Mix(w, xs) => {
+                f(*w);
+                xs.iter().copied().for_each(f);
+            }
+        }
+    }
+
+    /// Adds this op's contribution to its inputs' gradients, given the
+    /// op's output `out` and the gradient `g` of the loss with respect to it.
+    pub(crate) fn backward(&self, out: &Tensor<T>, g: &Tensor<T>, bp: &mut Backprop<'_, '_, T>) {
+        match self {
+            Op::Leaf => {}
+            Op::MatMul(a, b) => matmul::backward(*a, *b, g, bp),
+            Op::Binary(kind, a, b) => binary::backward(*kind, *a, *b, g, bp),
+            Op::Min(a, b) => binary::backward_min(*a, *b, g, bp),
+            Op::Unary(kind, a) => unary::backward(kind, *a, out, g, bp),
+            Op::Softmax(a) => softmax::backward_softmax(*a, out, g, bp),
+            Op::LogSoftmax(a) => softmax::backward_log_softmax(*a, out, g, bp),
+            Op::Reduce(kind, a) => reduce::backward(*kind, *a, g, bp),
+            Op::Concat(xs) => columns::backward_concat(xs, g, bp),
+            Op::Slice(a, start) => columns::backward_slice(*a, *start, g, bp),
+            Op::Gather(a, idx) => columns::backward_gather(*a, idx, g, bp),
+            Op::Mix(w, xs) => mix::backward(*w, xs, g, bp),
+        }
+    }
+}

@@ -1,0 +1,164 @@
+//! A 2-D row-major tensor: rows are the batch, columns the features.
+
+use crate::{NnError, Scalar};
+
+/// A dense row-major matrix of `rows x cols` elements.
+///
+/// Invariant: `data.len() == rows * cols`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tensor<T = f32> {
+    rows: usize,
+    cols: usize,
+    data: Vec<T>,
+}
+
+impl<T: Scalar> Tensor<T> {
+    /// A tensor of zeros.
+    pub fn zeros(rows: usize, cols: usize) -> Self {
+        Self { rows, cols, data: vec![T::ZERO; rows * cols] }
+    }
+
+    /// A tensor filled with `value`.
+    pub fn full(rows: usize, cols: usize, value: T) -> Self {
+        Self { rows, cols, data: vec![value; rows * cols] }
+    }
+
+    /// Wraps row-major `data`; fails if its length is not `rows * cols`.
+    pub fn from_vec(rows: usize, cols: usize, data: Vec<T>) -> Result<Self, NnError> {
+        if data.len() != rows * cols {
+            return Err(NnError::Shape(format!(
+                "Tensor::from_vec: {} elements cannot fill {rows}x{cols}",
+                data.len()
+            )));
+        }
+        Ok(Self { rows, cols, data })
+    }
+
+    /// Builds a tensor element by element from `f(row, col)`.
+    pub fn from_fn(rows: usize, cols: usize, mut f: impl FnMut(usize, usize) -> T) -> Self {
+        let mut data = Vec::with_capacity(rows * cols);
+        for r in 0..rows {
+            for c in 0..cols {
+                data.push(f(r, c));
+            }
+        }
+        Self { rows, cols, data }
+    }
+
+    /// A `1 x n` tensor holding `values`.
+    pub fn row_vector(values: &[T]) -> Self {
+        Self { rows: 1, cols: values.len(), data: values.to_vec() }
+    }
+
+    /// A `1 x 1` tensor.
+    pub fn scalar(value: T) -> Self {
+        Self { rows: 1, cols: 1, data: vec![value] }
+    }
+
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// `(rows, cols)`.
+    pub fn shape(&self) -> (usize, usize) {
+        (self.rows, self.cols)
+    }
+
+    pub fn len(&self) -> usize {
+        self.data.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    pub fn data(&self) -> &[T] {
+        &self.data
+    }
+
+    pub fn data_mut(&mut self) -> &mut [T] {
+        &mut self.data
+    }
+
+    pub fn into_vec(self) -> Vec<T> {
+        self.data
+    }
+
+    /// Row `r` as a slice.
+    pub fn row(&self, r: usize) -> &[T] {
+        &self.data[r * self.cols..(r + 1) * self.cols]
+    }
+
+    pub fn row_mut(&mut self, r: usize) -> &mut [T] {
+        &mut self.data[r * self.cols..(r + 1) * self.cols]
+    }
+
+    pub fn get(&self, r: usize, c: usize) -> T {
+        self.data[r * self.cols + c]
+    }
+
+    pub fn set(&mut self, r: usize, c: usize, value: T) {
+        self.data[r * self.cols + c] = value;
+    }
+
+    /// The single element of a `1 x 1` tensor.
+    ///
+    /// # Panics
+    /// If the tensor is not `1 x 1` (a programming error, not bad input).
+    pub fn item(&self) -> T {
+        assert_eq!(self.shape(), (1, 1), "Tensor::item on a {}x{} tensor", self.rows, self.cols);
+        self.data[0]
+    }
+
+    /// Applies `f` to every element.
+    pub fn map(&self, f: impl Fn(T) -> T) -> Self {
+        Self { rows: self.rows, cols: self.cols, data: self.data.iter().map(|&x| f(x)).collect() }
+    }
+
+    /// Converts the element type (e.g. f32 weights to f64 for gradient checks).
+    pub fn cast<U: Scalar>(&self) -> Tensor<U> {
+        Tensor {
+            rows: self.rows,
+            cols: self.cols,
+            data: self.data.iter().map(|x| U::from_f64(x.to_f64())).collect(),
+        }
+    }
+
+    /// True when no element is NaN or infinite.
+    pub fn is_finite(&self) -> bool {
+        self.data.iter().all(|x| x.is_finite())
+    }
+
+    /// Largest absolute element-wise difference; `f64::INFINITY` on a shape mismatch.
+    pub fn max_abs_diff(&self, other: &Self) -> f64 {
+        if self.shape() != other.shape() {
+            return f64::INFINITY;
+        }
+        self.data
+            .iter()
+            .zip(&other.data)
+            .map(|(a, b)| (a.to_f64() - b.to_f64()).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Sum of squares of all elements, accumulated in f64.
+    pub fn sum_squares(&self) -> f64 {
+        self.data.iter().map(|x| x.to_f64() * x.to_f64()).sum()
+    }
+
+    /// `self * other` (matrix product), allocating the result.
+    pub fn matmul(&self, other: &Self) -> Self {
+        let mut out = Self::zeros(self.rows, other.cols);
+        crate::matmul::matmul(
+            &mut out,
+            crate::matmul::Operand::Plain(self),
+            crate::matmul::Operand::Plain(other),
+            false,
+        );
+        out
+    }
+}
