@@ -140,3 +140,57 @@ impl<T: Scalar> Adam<T> {
         Ok(norm)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three steps of Adam on one weight, against the update rule written out.
+    #[test]
+    fn matches_the_update_rule_step_by_step() {
+        let config = AdamConfig { lr: 0.1, ..AdamConfig::default() };
+        let mut p = Tensor::<f64>::scalar(1.0);
+        let mut adam = Adam::new(config.clone(), &[&p]).unwrap();
+        let (mut m, mut v, mut expected) = (0.0f64, 0.0f64, 1.0f64);
+        for t in 1..=3 {
+            let g = 2.0 * expected - 0.5 * t as f64;
+            adam.step(vec![&mut p], &[Tensor::scalar(g)]).unwrap();
+            m = 0.9 * m + 0.1 * g;
+            v = 0.999 * v + 0.001 * g * g;
+            let m_hat = m / (1.0 - 0.9f64.powi(t));
+            let v_hat = v / (1.0 - 0.999f64.powi(t));
+            expected -= 0.1 * m_hat / (v_hat.sqrt() + 1e-8);
+            assert!((p.item() - expected).abs() < 1e-12, "step {t}: {} vs {expected}", p.item());
+        }
+        assert_eq!(adam.state().step, 3);
+    }
+
+    #[test]
+    fn clipping_scales_all_gradients_to_the_max_norm() {
+        let config = AdamConfig { lr: 1.0, max_grad_norm: Some(1.0), ..AdamConfig::default() };
+        let (mut a, mut b) = (Tensor::<f64>::scalar(0.0), Tensor::<f64>::scalar(0.0));
+        let mut adam = Adam::new(config, &[&a, &b]).unwrap();
+        let norm = adam.step(vec![&mut a, &mut b], &[Tensor::scalar(3.0), Tensor::scalar(4.0)]).unwrap();
+        assert!((norm - 5.0).abs() < 1e-12);
+        // Clipped gradients 0.6 and 0.8: the second moment sees them, not 3 and 4.
+        let v = &adam.state().v;
+        assert!((v[0].item() - 0.001 * 0.36).abs() < 1e-9 && (v[1].item() - 0.001 * 0.64).abs() < 1e-9);
+    }
+
+    #[test]
+    fn non_finite_gradient_is_an_error_and_changes_nothing() {
+        let mut p = Tensor::<f32>::scalar(1.0);
+        let mut adam = Adam::new(AdamConfig::default(), &[&p]).unwrap();
+        let err = adam.step(vec![&mut p], &[Tensor::scalar(f32::NAN)]).unwrap_err();
+        assert!(matches!(err, NnError::NonFinite { .. }));
+        assert_eq!(p.item(), 1.0);
+        assert_eq!(adam.state().step, 0);
+    }
+
+    #[test]
+    fn bad_hyper_parameters_name_the_field() {
+        let err = AdamConfig { beta2: 1.0, ..AdamConfig::default() }.validate().unwrap_err().to_string();
+        assert!(err.contains("beta2") && err.contains('1'), "{err}");
+        assert!(AdamConfig { lr: -1.0, ..AdamConfig::default() }.validate().is_err());
+    }
+}

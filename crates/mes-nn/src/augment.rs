@@ -81,3 +81,59 @@ impl<T: Scalar> Mlp<T> {
         Mlp::from_layers(config, layers)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::init::{seeded_rng, uniform};
+    use crate::{Activation, Module};
+
+    fn expert() -> Mlp<f32> {
+        let config = MlpConfig { sizes: vec![4, 16, 16, 3], hidden: Activation::Relu, output: Activation::Tanh };
+        Mlp::new(config, &mut seeded_rng(1)).unwrap()
+    }
+
+    fn spec() -> AugmentSpec {
+        AugmentSpec { sizes: vec![6, 32, 24, 3], old_inputs: vec![0, 1, 2, 3], new_inputs: vec![5, 0, 1, 9, 2, 3] }
+    }
+
+    fn gather(x: &Tensor<f32>, cols: &[usize]) -> Tensor<f32> {
+        Tensor::from_fn(x.rows(), cols.len(), |r, c| x.get(r, cols[c]))
+    }
+
+    #[test]
+    fn grown_network_computes_the_same_function() {
+        let (old, spec) = (expert(), spec());
+        let grown = old.augment(&spec).unwrap();
+        assert_eq!(grown.config().sizes, spec.sizes);
+        let x: Tensor<f32> = uniform(32, 10, -3.0, 3.0, &mut seeded_rng(2));
+        let before = old.forward_batch(&gather(&x, &spec.old_inputs));
+        let after = grown.forward_batch(&gather(&x, &spec.new_inputs));
+        assert!(before.max_abs_diff(&after) <= 1e-6, "outputs moved by {}", before.max_abs_diff(&after));
+        assert!(grown.num_params() > old.num_params());
+    }
+
+    #[test]
+    fn new_inputs_have_no_effect_before_training() {
+        let grown = expert().augment(&spec()).unwrap();
+        let mut x: Tensor<f32> = uniform(16, 6, -1.0, 1.0, &mut seeded_rng(3));
+        let before = grown.forward_batch(&x);
+        // Columns 0 and 3 of the new input list are the new observations 5 and 9.
+        for r in 0..16 {
+            x.set(r, 0, 100.0 * (r as f32 + 1.0));
+            x.set(r, 3, -50.0);
+        }
+        assert_eq!(before, grown.forward_batch(&x));
+    }
+
+    #[test]
+    fn shrinking_or_dropping_inputs_is_an_error() {
+        let old = expert();
+        let shrink = AugmentSpec { sizes: vec![6, 8, 24, 3], ..spec() };
+        assert!(old.augment(&shrink).unwrap_err().to_string().contains("layer 1 would shrink"));
+        let dropped = AugmentSpec { new_inputs: vec![5, 0, 1, 9, 2, 7], ..spec() };
+        assert!(old.augment(&dropped).unwrap_err().to_string().contains("column 3 is missing"));
+        let output = AugmentSpec { sizes: vec![6, 32, 24, 4], ..spec() };
+        assert!(old.augment(&output).is_err());
+    }
+}

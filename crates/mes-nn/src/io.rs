@@ -190,7 +190,9 @@ fn parse<'b>(bytes: &'b [u8], path: &Path) -> Result<SafeTensors<'b>, NnError> {
 
 fn fill<M: Module<f32>>(net: &mut M, file: &SafeTensors<'_>, path: &Path) -> Result<(), NnError> {
     let names = net.param_names();
-    if let Some(extra) = file.names().into_iter().find(|n| !names.iter().any(|m| m == n)) {
+    let mut in_file = file.names();
+    in_file.sort_unstable();
+    if let Some(extra) = in_file.into_iter().find(|n| !names.iter().any(|m| m == n)) {
         return Err(NnError::Metadata { path: path.into(), message: format!("unexpected tensor `{extra}`") });
     }
     for (name, param) in names.iter().zip(net.params_mut()) {
@@ -223,3 +225,7 @@ fn fill<M: Module<f32>>(net: &mut M, file: &SafeTensors<'_>, path: &Path) -> Res
     }
     Ok(())
 }
+
+#[cfg(test)]
+#[path = "io_tests.rs"]
+mod tests;

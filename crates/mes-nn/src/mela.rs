@@ -228,3 +228,6 @@ impl MelaNet<f32> {
         (g.value(y).clone(), g.value(alpha).clone())
     }
 }
+
+#[cfg(test)]
+mod tests;

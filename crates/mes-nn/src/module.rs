@@ -47,3 +47,23 @@ pub fn polyak_update<T: Scalar, M: Module<T>>(target: &mut M, source: &M, tau: T
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Mlp, MlpConfig, seeded_rng};
+
+    #[test]
+    fn polyak_moves_target_by_tau() {
+        let cfg = MlpConfig::paper(3, 2);
+        let source = Mlp::<f64>::new(cfg.clone(), &mut seeded_rng(1)).unwrap();
+        let mut target = Mlp::<f64>::new(cfg, &mut seeded_rng(2)).unwrap();
+        let before = target.clone();
+        polyak_update(&mut target, &source, 0.005);
+        for ((t, b), s) in target.params().iter().zip(before.params()).zip(source.params()) {
+            for ((&t, &b), &s) in t.data().iter().zip(b.data()).zip(s.data()) {
+                assert!((t - (0.995 * b + 0.005 * s)).abs() < 1e-15);
+            }
+        }
+    }
+}

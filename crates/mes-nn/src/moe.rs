@@ -186,3 +186,6 @@ impl MoeNet<f32> {
         (g.value(y).clone(), g.value(alpha).clone())
     }
 }
+
+#[cfg(test)]
+mod tests;
