@@ -25,7 +25,8 @@ impl<T: Scalar> Mlp<T> {
     /// A copy grown to `spec` with all new connections zero (eq. 16).
     pub fn augment(&self, spec: &AugmentSpec) -> Result<Mlp<T>, NnError> {
         let old = &self.config().sizes;
-        let err = |reason: String| NnError::Config { field: "sizes".into(), value: format!("{:?}", spec.sizes), reason };
+        let err =
+            |reason: String| NnError::Config { field: "sizes".into(), value: format!("{:?}", spec.sizes), reason };
         if spec.sizes.len() != old.len() {
             return Err(err(format!("depth must stay {} (old sizes {old:?})", old.len())));
         }
@@ -107,8 +108,8 @@ mod tests {
         let grown = old.augment(&spec).unwrap();
         assert_eq!(grown.config().sizes, spec.sizes);
         let x: Tensor<f32> = uniform(32, 10, -3.0, 3.0, &mut seeded_rng(2));
-        let before = old.forward_batch(&gather(&x, &spec.old_inputs));
-        let after = grown.forward_batch(&gather(&x, &spec.new_inputs));
+        let before = old.forward_batch(&gather(&x, &spec.old_inputs), &mut crate::TensorPool::new());
+        let after = grown.forward_batch(&gather(&x, &spec.new_inputs), &mut crate::TensorPool::new());
         assert!(before.max_abs_diff(&after) <= 1e-6, "outputs moved by {}", before.max_abs_diff(&after));
         assert!(grown.num_params() > old.num_params());
     }
@@ -117,13 +118,13 @@ mod tests {
     fn new_inputs_have_no_effect_before_training() {
         let grown = expert().augment(&spec()).unwrap();
         let mut x: Tensor<f32> = uniform(16, 6, -1.0, 1.0, &mut seeded_rng(3));
-        let before = grown.forward_batch(&x);
+        let before = grown.forward_batch(&x, &mut crate::TensorPool::new());
         // Columns 0 and 3 of the new input list are the new observations 5 and 9.
         for r in 0..16 {
             x.set(r, 0, 100.0 * (r as f32 + 1.0));
             x.set(r, 3, -50.0);
         }
-        assert_eq!(before, grown.forward_batch(&x));
+        assert_eq!(before, grown.forward_batch(&x, &mut crate::TensorPool::new()));
     }
 
     #[test]

@@ -53,7 +53,11 @@ impl MultiExpertConfig {
         }
         let n = *self.gate.sizes.last().expect("validated");
         if n != self.num_experts() {
-            return Err(config_error("gate.sizes", &self.gate.sizes, &format!("the gate must output one weight per expert ({})", self.num_experts())));
+            return Err(config_error(
+                "gate.sizes",
+                &self.gate.sizes,
+                &format!("the gate must output one weight per expert ({})", self.num_experts()),
+            ));
         }
         check_inputs("gate_inputs", &self.gate_inputs, self.obs_dim, self.gate.sizes[0])?;
         for (i, inputs) in self.expert_inputs.iter().enumerate() {

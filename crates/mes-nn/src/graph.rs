@@ -11,7 +11,7 @@
 use std::borrow::Cow;
 
 use crate::ops::Op;
-use crate::{NnError, Scalar, Tensor};
+use crate::{NnError, Scalar, Tensor, TensorPool};
 
 /// A handle to a node of one [`Graph`]. Only meaningful for the graph that made it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -24,11 +24,36 @@ pub struct Graph<'a, T: Scalar = f32> {
     ops: Vec<Op<T>>,
     needs_grad: Vec<bool>,
     grads: Vec<Option<Tensor<T>>>,
+    pool: TensorPool<T>,
 }
 
 impl<'a, T: Scalar> Graph<'a, T> {
     pub fn new() -> Self {
-        Self { values: Vec::new(), ops: Vec::new(), needs_grad: Vec::new(), grads: Vec::new() }
+        Self::with_pool(TensorPool::new())
+    }
+
+    /// A graph that takes its buffers from `pool` (see [`Graph::into_pool`]).
+    pub fn with_pool(pool: TensorPool<T>) -> Self {
+        Self { values: Vec::new(), ops: Vec::new(), needs_grad: Vec::new(), grads: Vec::new(), pool }
+    }
+
+    /// Ends the graph, returning every buffer it owned to the pool.
+    pub fn into_pool(mut self) -> TensorPool<T> {
+        for v in self.values.drain(..) {
+            if let Cow::Owned(t) = v {
+                self.pool.recycle(t);
+            }
+        }
+        for g in self.grads.drain(..).flatten() {
+            self.pool.recycle(g);
+        }
+        self.pool
+    }
+
+    /// A tensor for an op's output, from the pool. Its contents are stale:
+    /// every op writes each element of its output.
+    pub(crate) fn alloc(&mut self, rows: usize, cols: usize) -> Tensor<T> {
+        self.pool.overwritten(rows, cols)
     }
 
     /// Number of nodes on the tape.
@@ -70,8 +95,9 @@ impl<'a, T: Scalar> Graph<'a, T> {
         &self.values[v.0]
     }
 
-    /// The gradient of the last [`Graph::backward`]'s loss with respect to `v`;
-    /// `None` when no parameter feeds into `v` or nothing reached it.
+    /// The gradient of the last [`Graph::backward`]'s loss with respect to
+    /// the leaf `v` (a [`Graph::param`]); `None` when nothing reached it.
+    /// Gradients of intermediate nodes are recycled during the sweep.
     pub fn grad(&self, v: Var) -> Option<&Tensor<T>> {
         self.grads.get(v.0).and_then(Option::as_ref)
     }
@@ -109,16 +135,26 @@ impl<'a, T: Scalar> Graph<'a, T> {
         if shape != (1, 1) {
             return Err(NnError::Shape(format!("backward needs a 1x1 loss, got {}x{}", shape.0, shape.1)));
         }
+        for g in std::mem::take(&mut self.grads).into_iter().flatten() {
+            self.pool.recycle(g);
+        }
         self.grads = (0..self.values.len()).map(|_| None).collect();
-        self.grads[loss.0] = Some(Tensor::scalar(T::ONE));
+        let mut seed = self.pool.zeros(1, 1);
+        seed.data_mut()[0] = T::ONE;
+        self.grads[loss.0] = Some(seed);
         for i in (0..=loss.0).rev() {
             if !self.needs_grad[i] || matches!(self.ops[i], Op::Leaf) {
                 continue;
             }
             let Some(g) = self.grads[i].take() else { continue };
-            let mut bp = Backprop { values: &self.values, needs_grad: &self.needs_grad, grads: &mut self.grads };
+            let mut bp = Backprop {
+                values: &self.values,
+                needs_grad: &self.needs_grad,
+                grads: &mut self.grads,
+                pool: &mut self.pool,
+            };
             self.ops[i].backward(&self.values[i], &g, &mut bp);
-            self.grads[i] = Some(g);
+            self.pool.recycle(g);
         }
         Ok(())
     }
@@ -129,6 +165,7 @@ pub(crate) struct Backprop<'g, 'a, T: Scalar> {
     values: &'g [Cow<'a, Tensor<T>>],
     needs_grad: &'g [bool],
     grads: &'g mut [Option<Tensor<T>>],
+    pool: &'g mut TensorPool<T>,
 }
 
 impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
@@ -146,6 +183,7 @@ impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
     /// borrow is of the tape, not of `self`.
     pub(crate) fn slot(&mut self, v: Var) -> &mut Tensor<T> {
         let (rows, cols) = self.values[v.0].shape();
-        self.grads[v.0].get_or_insert_with(|| Tensor::zeros(rows, cols))
+        let pool = &mut *self.pool;
+        self.grads[v.0].get_or_insert_with(|| pool.zeros(rows, cols))
     }
 }

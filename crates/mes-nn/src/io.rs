@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
-use crate::{BehaviourNet, MelaNet, Mlp, MlpConfig, MoeNet, Module, Network, NnError, Tensor};
+use crate::{BehaviourNet, MelaNet, Mlp, MlpConfig, Module, MoeNet, Network, NnError, Tensor};
 
 /// A network that a file can rebuild: its kind and its config.
 pub trait Persist: Module<f32> + Sized {
@@ -67,7 +67,8 @@ impl PartsConfig {
         let c: PartsConfig = serde_json::from_str(json).map_err(|e| e.to_string())?;
         let gate = Mlp::zeros(c.gate).map_err(|e| e.to_string())?;
         let gate = BehaviourNet::new(gate, c.gate_inputs, c.obs_dim).map_err(|e| e.to_string())?;
-        let experts = c.experts.into_iter().map(Mlp::zeros).collect::<Result<Vec<_>, _>>().map_err(|e| e.to_string())?;
+        let experts =
+            c.experts.into_iter().map(Mlp::zeros).collect::<Result<Vec<_>, _>>().map_err(|e| e.to_string())?;
         Ok((c.obs_dim, gate, experts, c.expert_inputs))
     }
 }
@@ -110,9 +111,7 @@ pub fn save_bytes<N: Persist>(net: &N, extra: &[(&str, &str)]) -> Result<Vec<u8>
     let views = names
         .iter()
         .zip(&buffers)
-        .map(|(n, (b, shape))| {
-            TensorView::new(Dtype::F32, shape.clone(), b).map(|v| (n.clone(), v))
-        })
+        .map(|(n, (b, shape))| TensorView::new(Dtype::F32, shape.clone(), b).map(|v| (n.clone(), v)))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })?;
     let mut meta = HashMap::from([
@@ -121,7 +120,8 @@ pub fn save_bytes<N: Persist>(net: &N, extra: &[(&str, &str)]) -> Result<Vec<u8>
         ("config".to_string(), net.config_json()),
     ]);
     meta.extend(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())));
-    safetensors::serialize(views, Some(meta)).map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })
+    safetensors::serialize(views, Some(meta))
+        .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })
 }
 
 /// Writes `net` to `path` atomically (temporary file, then rename).
@@ -161,11 +161,16 @@ pub fn load_bytes<N: Persist>(bytes: &[u8], path: &Path) -> Result<N, NnError> {
     let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| format_error(path, e))?;
     let meta = header.metadata().clone().unwrap_or_default();
     let get = |key: &str| {
-        meta.get(key).cloned().ok_or_else(|| NnError::Metadata { path: path.into(), message: format!("no `{key}` entry") })
+        meta.get(key)
+            .cloned()
+            .ok_or_else(|| NnError::Metadata { path: path.into(), message: format!("no `{key}` entry") })
     };
     let kind = get("kind")?;
     if kind != N::KIND {
-        return Err(NnError::Metadata { path: path.into(), message: format!("kind is `{kind}`, expected `{}`", N::KIND) });
+        return Err(NnError::Metadata {
+            path: path.into(),
+            message: format!("kind is `{kind}`, expected `{}`", N::KIND),
+        });
     }
     let mut net = N::zeros_from_config(&get("config")?)
         .map_err(|message| NnError::Metadata { path: path.into(), message: format!("config: {message}") })?;
@@ -196,9 +201,7 @@ fn fill<M: Module<f32>>(net: &mut M, file: &SafeTensors<'_>, path: &Path) -> Res
         return Err(NnError::Metadata { path: path.into(), message: format!("unexpected tensor `{extra}`") });
     }
     for (name, param) in names.iter().zip(net.params_mut()) {
-        let view = file
-            .tensor(name)
-            .map_err(|_| NnError::MissingTensor { path: path.into(), name: name.clone() })?;
+        let view = file.tensor(name).map_err(|_| NnError::MissingTensor { path: path.into(), name: name.clone() })?;
         let expected = vec![param.rows(), param.cols()];
         if view.shape() != expected.as_slice() {
             return Err(NnError::TensorShape {

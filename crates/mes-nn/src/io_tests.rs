@@ -50,7 +50,11 @@ fn a_shape_mismatch_names_the_tensor_and_both_shapes() {
 
 #[test]
 fn missing_or_unexpected_tensors_and_wrong_kind_are_errors() {
-    let shallow = Mlp::<f32>::new(MlpConfig { sizes: vec![5, 3], hidden: Activation::Relu, output: Activation::Identity }, &mut seeded_rng(5)).unwrap();
+    let shallow = Mlp::<f32>::new(
+        MlpConfig { sizes: vec![5, 3], hidden: Activation::Relu, output: Activation::Identity },
+        &mut seeded_rng(5),
+    )
+    .unwrap();
     let mut deep = Mlp::<f32>::new(MlpConfig::paper(5, 3), &mut seeded_rng(6)).unwrap();
     let err = load_params_into(&mut deep, &save_bytes(&shallow, &[]).unwrap(), Path::new(P)).unwrap_err();
     assert!(matches!(err, NnError::TensorShape { .. } | NnError::MissingTensor { .. }), "{err}");

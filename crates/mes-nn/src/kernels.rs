@@ -8,19 +8,27 @@
 use multiversion::multiversion;
 use multiversion::target::target_cfg_f;
 
-/// Columns handled per pass: 128 f32 = 8 AVX-512 accumulators, enough
-/// independent FMA chains to hide the FMA latency.
-const BLOCK: usize = 128;
-
 /// `y += scale * x^T W` for a row-major `W` of `x.len() x y.len()`.
 ///
 /// Does not allocate. `scale` lets MELA blend expert `i` with weight
 /// `alpha_i` in the same pass (eq. 15) instead of in a second sweep.
 #[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
 pub(crate) fn gemv_acc(y: &mut [f32], x: &[f32], w: &[f32], scale: f32) {
-    let (k, n) = (x.len(), y.len());
-    assert_eq!(w.len(), k * n, "gemv_acc: {k}x{n} weights, got {}", w.len());
+    assert_eq!(w.len(), x.len() * y.len(), "gemv_acc: {}x{} weights, got {}", x.len(), y.len(), w.len());
     let fma = target_cfg_f!(target_feature = "fma");
+    // Columns per pass: as many accumulators as the register file holds
+    // (32 zmm with AVX-512, 16 ymm with AVX2), so each weight row streams
+    // through once, contiguously, and the FMA chains hide their latency.
+    if target_cfg_f!(target_feature = "avx512f") {
+        gemv_blocked::<256>(y, x, w, scale, fma);
+    } else {
+        gemv_blocked::<64>(y, x, w, scale, fma);
+    }
+}
+
+#[inline(always)]
+fn gemv_blocked<const BLOCK: usize>(y: &mut [f32], x: &[f32], w: &[f32], scale: f32, fma: bool) {
+    let n = y.len();
     let mut c0 = 0;
     while c0 + BLOCK <= n {
         let mut acc = [0.0f32; BLOCK];

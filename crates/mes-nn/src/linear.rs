@@ -34,7 +34,6 @@ impl<T: Scalar> Linear<T> {
 
     /// `x W + b` on the tape, with `weight` and `bias` the vars of this layer's params.
     pub fn forward(g: &mut Graph<'_, T>, weight: Var, bias: Var, x: Var) -> Var {
-        let xw = g.matmul(x, weight);
-        g.add(xw, bias)
+        g.linear(x, weight, bias)
     }
 }

@@ -48,9 +48,7 @@ impl<'a, T: Scalar> Operand<'a, T> {
     fn view(self) -> MatRef<'a, T> {
         match self {
             Operand::Plain(t) => MatRef::from_row_major_slice(t.data(), t.rows(), t.cols()),
-            Operand::Transposed(t) => {
-                MatRef::from_row_major_slice(t.data(), t.rows(), t.cols()).transpose()
-            }
+            Operand::Transposed(t) => MatRef::from_row_major_slice(t.data(), t.rows(), t.cols()).transpose(),
         }
     }
 }

@@ -11,7 +11,7 @@ use crate::behaviour::{GateWorkspace, check_inputs};
 use crate::graph::{Graph, Var};
 use crate::init::Rng;
 use crate::kernels::gemv_acc;
-use crate::{BehaviourNet, Linear, Mlp, Module, MultiExpertConfig, Network, NnError, Scalar, Tensor};
+use crate::{BehaviourNet, Linear, Mlp, Module, MultiExpertConfig, Network, NnError, Scalar, Tensor, TensorPool};
 
 /// A behaviour network and `N` experts of identical shape; the output is
 /// that of the skill-adaptive network `S(s^E)` with parameters `sum_i alpha_i theta_i`.
@@ -219,13 +219,16 @@ impl MelaNet<f32> {
         out.copy_from_slice(&ws.h[..width]);
     }
 
-    /// Batched inference (allocates): the outputs and the blending weights.
-    pub fn forward_batch(&self, x: &Tensor<f32>) -> (Tensor<f32>, Tensor<f32>) {
-        let mut g = Graph::new();
+    /// Batched inference without gradients: the outputs and the blending
+    /// weights. Intermediate buffers come from and return to `pool`.
+    pub fn forward_batch(&self, x: &Tensor<f32>, pool: &mut TensorPool<f32>) -> (Tensor<f32>, Tensor<f32>) {
+        let mut g = Graph::with_pool(std::mem::take(pool));
         let p = g.constants(self.params());
         let xv = g.constant(x);
         let (alpha, y) = self.forward_with_gate(&mut g, &p, xv);
-        (g.value(y).clone(), g.value(alpha).clone())
+        let result = (g.value(y).clone(), g.value(alpha).clone());
+        *pool = g.into_pool();
+        result
     }
 }
 

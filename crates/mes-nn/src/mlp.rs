@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::graph::{Graph, Var};
 use crate::init::Rng;
 use crate::kernels::gemv_acc;
-use crate::{Linear, Module, Network, NnError, Scalar, Tensor};
+use crate::{Linear, Module, Network, NnError, Scalar, Tensor, TensorPool};
 
 /// Element-wise activation of a layer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -106,9 +106,10 @@ impl<T: Scalar> Mlp<T> {
     pub fn from_layers(config: MlpConfig, layers: Vec<Linear<T>>) -> Result<Self, NnError> {
         config.validate()?;
         let fits = layers.len() + 1 == config.sizes.len()
-            && layers.iter().zip(config.sizes.windows(2)).all(|(l, w)| {
-                l.weight.shape() == (w[0], w[1]) && l.bias.shape() == (1, w[1])
-            });
+            && layers
+                .iter()
+                .zip(config.sizes.windows(2))
+                .all(|(l, w)| l.weight.shape() == (w[0], w[1]) && l.bias.shape() == (1, w[1]));
         if !fits {
             return Err(NnError::Shape(format!("layers do not match sizes {:?}", config.sizes)));
         }
@@ -134,11 +135,7 @@ impl<T: Scalar> Mlp<T> {
 
     /// Converts the element type (f32 nets to f64 for gradient checks).
     pub fn cast<U: Scalar>(&self) -> Mlp<U> {
-        let layers = self
-            .layers
-            .iter()
-            .map(|l| Linear { weight: l.weight.cast(), bias: l.bias.cast() })
-            .collect();
+        let layers = self.layers.iter().map(|l| Linear { weight: l.weight.cast(), bias: l.bias.cast() }).collect();
         Mlp { config: self.config.clone(), layers }
     }
 }
@@ -153,9 +150,7 @@ impl<T: Scalar> Module<T> for Mlp<T> {
     }
 
     fn param_names(&self) -> Vec<String> {
-        (0..self.layers.len())
-            .flat_map(|l| [format!("layers.{l}.weight"), format!("layers.{l}.bias")])
-            .collect()
+        (0..self.layers.len()).flat_map(|l| [format!("layers.{l}.weight"), format!("layers.{l}.bias")]).collect()
     }
 }
 
@@ -216,12 +211,15 @@ impl Mlp<f32> {
         out.copy_from_slice(&a[..width]);
     }
 
-    /// Batched inference without a tape (allocates its activations).
-    pub fn forward_batch(&self, x: &Tensor<f32>) -> Tensor<f32> {
-        let mut g = Graph::new();
+    /// Batched inference without gradients; intermediate buffers come from
+    /// and return to `pool`.
+    pub fn forward_batch(&self, x: &Tensor<f32>, pool: &mut TensorPool<f32>) -> Tensor<f32> {
+        let mut g = Graph::with_pool(std::mem::take(pool));
         let p = g.constants(self.params());
         let xv = g.constant(x);
         let y = self.forward(&mut g, &p, xv);
-        g.value(y).clone()
+        let out = g.value(y).clone();
+        *pool = g.into_pool();
+        out
     }
 }

@@ -5,7 +5,7 @@
 use crate::behaviour::{GateWorkspace, check_inputs};
 use crate::graph::{Graph, Var};
 use crate::init::Rng;
-use crate::{BehaviourNet, Mlp, MlpWorkspace, Module, MultiExpertConfig, Network, NnError, Scalar, Tensor};
+use crate::{BehaviourNet, Mlp, MlpWorkspace, Module, MultiExpertConfig, Network, NnError, Scalar, Tensor, TensorPool};
 
 /// A behaviour network and `N` experts whose outputs it blends.
 #[derive(Clone, Debug, PartialEq)]
@@ -42,7 +42,10 @@ impl<T: Scalar> MoeNet<T> {
         let out = experts[0].output_dim();
         for (i, e) in experts.iter().enumerate() {
             if e.output_dim() != out {
-                return Err(NnError::Shape(format!("MoE: expert 0 outputs {out}, expert {i} outputs {}", e.output_dim())));
+                return Err(NnError::Shape(format!(
+                    "MoE: expert 0 outputs {out}, expert {i} outputs {}",
+                    e.output_dim()
+                )));
             }
             check_inputs(&format!("expert_inputs[{i}]"), &expert_inputs[i], obs_dim, e.input_dim())?;
         }
@@ -177,13 +180,16 @@ impl MoeNet<f32> {
         }
     }
 
-    /// Batched inference (allocates): the outputs and the blending weights.
-    pub fn forward_batch(&self, x: &Tensor<f32>) -> (Tensor<f32>, Tensor<f32>) {
-        let mut g = Graph::new();
+    /// Batched inference without gradients: the outputs and the blending
+    /// weights. Intermediate buffers come from and return to `pool`.
+    pub fn forward_batch(&self, x: &Tensor<f32>, pool: &mut TensorPool<f32>) -> (Tensor<f32>, Tensor<f32>) {
+        let mut g = Graph::with_pool(std::mem::take(pool));
         let p = g.constants(self.params());
         let xv = g.constant(x);
         let (alpha, y) = self.forward_with_gate(&mut g, &p, xv);
-        (g.value(y).clone(), g.value(alpha).clone())
+        let result = (g.value(y).clone(), g.value(alpha).clone());
+        *pool = g.into_pool();
+        result
     }
 }
 

@@ -26,10 +26,7 @@ impl<T: Scalar> Tensor<T> {
     /// Wraps row-major `data`; fails if its length is not `rows * cols`.
     pub fn from_vec(rows: usize, cols: usize, data: Vec<T>) -> Result<Self, NnError> {
         if data.len() != rows * cols {
-            return Err(NnError::Shape(format!(
-                "Tensor::from_vec: {} elements cannot fill {rows}x{cols}",
-                data.len()
-            )));
+            return Err(NnError::Shape(format!("Tensor::from_vec: {} elements cannot fill {rows}x{cols}", data.len())));
         }
         Ok(Self { rows, cols, data })
     }
@@ -121,11 +118,7 @@ impl<T: Scalar> Tensor<T> {
 
     /// Converts the element type (e.g. f32 weights to f64 for gradient checks).
     pub fn cast<U: Scalar>(&self) -> Tensor<U> {
-        Tensor {
-            rows: self.rows,
-            cols: self.cols,
-            data: self.data.iter().map(|x| U::from_f64(x.to_f64())).collect(),
-        }
+        Tensor { rows: self.rows, cols: self.cols, data: self.data.iter().map(|x| U::from_f64(x.to_f64())).collect() }
     }
 
     /// True when no element is NaN or infinite.
@@ -138,11 +131,7 @@ impl<T: Scalar> Tensor<T> {
         if self.shape() != other.shape() {
             return f64::INFINITY;
         }
-        self.data
-            .iter()
-            .zip(&other.data)
-            .map(|(a, b)| (a.to_f64() - b.to_f64()).abs())
-            .fold(0.0, f64::max)
+        self.data.iter().zip(&other.data).map(|(a, b)| (a.to_f64() - b.to_f64()).abs()).fold(0.0, f64::max)
     }
 
     /// Sum of squares of all elements, accumulated in f64.

@@ -27,7 +27,7 @@ fn paper_config(n: usize) -> MultiExpertConfig {
 /// experts augmented to the union of inputs, then parameters blended.
 fn explicit_blend(net: &MelaNet<f32>, x: &[f32]) -> Vec<f32> {
     let xt = Tensor::row_vector(x);
-    let (_, alpha) = net.forward_batch(&xt);
+    let (_, alpha) = net.forward_batch(&xt, &mut crate::TensorPool::new());
     let mut union: Vec<usize> = net.expert_inputs().iter().flatten().copied().collect();
     union.sort_unstable();
     union.dedup();
@@ -40,7 +40,8 @@ fn explicit_blend(net: &MelaNet<f32>, x: &[f32]) -> Vec<f32> {
                 let a = alpha.get(0, i);
                 let src = &e.layers()[l];
                 for r in 0..src.fan_in() {
-                    let dst = if l == 0 { union.iter().position(|&c| c == net.expert_inputs()[i][r]).unwrap() } else { r };
+                    let dst =
+                        if l == 0 { union.iter().position(|&c| c == net.expert_inputs()[i][r]).unwrap() } else { r };
                     for (d, &w) in blended.weight.row_mut(dst).iter_mut().zip(src.weight.row(r)) {
                         *d += a * w;
                     }
@@ -52,15 +53,18 @@ fn explicit_blend(net: &MelaNet<f32>, x: &[f32]) -> Vec<f32> {
             blended
         })
         .collect();
-    let config = MlpConfig { sizes: std::iter::once(union.len()).chain(cfg.sizes[1..].iter().copied()).collect(), ..cfg.clone() };
+    let config = MlpConfig {
+        sizes: std::iter::once(union.len()).chain(cfg.sizes[1..].iter().copied()).collect(),
+        ..cfg.clone()
+    };
     let san = Mlp::from_layers(config, layers).unwrap();
     let input: Vec<f32> = union.iter().map(|&c| x[c]).collect();
-    san.forward_batch(&Tensor::row_vector(&input)).into_vec()
+    san.forward_batch(&Tensor::row_vector(&input), &mut crate::TensorPool::new()).into_vec()
 }
 
 fn assert_matches_blend(net: &MelaNet<f32>, batch: usize, seed: u64) {
     let x: Tensor<f32> = uniform(batch, net.input_dim(), -2.0, 2.0, &mut seeded_rng(seed));
-    let (y, alpha) = net.forward_batch(&x);
+    let (y, alpha) = net.forward_batch(&x, &mut crate::TensorPool::new());
     let mut ws = MelaWorkspace::new(net);
     let mut out = vec![0.0; net.output_dim()];
     let mut worst = 0.0f32;
@@ -152,13 +156,22 @@ fn mela_gradient_check_in_f64() {
 fn experts_of_different_shapes_are_rejected_until_augmented() {
     let mut rng = seeded_rng(7);
     let cfg = small_config();
-    let gate = BehaviourNet::<f32>::seeded(&MultiExpertConfig { expert_inputs: vec![vec![0; 4]; 2], gate: MlpConfig { sizes: vec![10, 16, 2], ..cfg.gate.clone() }, ..cfg.clone() }, &mut rng).unwrap();
+    let gate = BehaviourNet::<f32>::seeded(
+        &MultiExpertConfig {
+            expert_inputs: vec![vec![0; 4]; 2],
+            gate: MlpConfig { sizes: vec![10, 16, 2], ..cfg.gate.clone() },
+            ..cfg.clone()
+        },
+        &mut rng,
+    )
+    .unwrap();
     let small = Mlp::new(MlpConfig { sizes: vec![4, 8, 3], ..cfg.expert.clone() }, &mut rng).unwrap();
     let large = Mlp::new(MlpConfig { sizes: vec![4, 16, 3], ..cfg.expert.clone() }, &mut rng).unwrap();
     let inputs = vec![vec![0, 1, 2, 3], vec![0, 1, 2, 3]];
     let err = MelaNet::from_parts(10, gate.clone(), vec![small.clone(), large.clone()], inputs.clone()).unwrap_err();
     assert!(err.to_string().contains("augment"), "{err}");
-    let spec = crate::AugmentSpec { sizes: vec![4, 16, 3], old_inputs: inputs[0].clone(), new_inputs: inputs[0].clone() };
+    let spec =
+        crate::AugmentSpec { sizes: vec![4, 16, 3], old_inputs: inputs[0].clone(), new_inputs: inputs[0].clone() };
     let grown = small.augment(&spec).unwrap();
     assert!(MelaNet::from_parts(10, gate, vec![grown, large], inputs).is_ok());
 }

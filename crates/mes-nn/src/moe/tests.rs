@@ -16,14 +16,14 @@ fn config() -> MultiExpertConfig {
 fn output_is_the_alpha_weighted_sum_of_expert_actions() {
     let net = MoeNet::<f32>::new(&config(), &mut seeded_rng(1)).unwrap();
     let x: Tensor<f32> = uniform(16, 9, -2.0, 2.0, &mut seeded_rng(2));
-    let (y, alpha) = net.forward_batch(&x);
+    let (y, alpha) = net.forward_batch(&x, &mut crate::TensorPool::new());
     let mut ws = MoeWorkspace::new(&net);
     let mut out = vec![0.0; 4];
     for b in 0..16 {
         let mut expected = [0.0f32; 4];
         for (i, (e, idx)) in net.experts().iter().zip(net.expert_inputs()).enumerate() {
             let s: Vec<f32> = idx.iter().map(|&c| x.get(b, c)).collect();
-            let a = e.forward_batch(&Tensor::row_vector(&s));
+            let a = e.forward_batch(&Tensor::row_vector(&s), &mut crate::TensorPool::new());
             for (ex, &ai) in expected.iter_mut().zip(a.data()) {
                 *ex += alpha.get(b, i) * ai;
             }

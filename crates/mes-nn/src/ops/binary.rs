@@ -36,6 +36,16 @@ fn at(shape: (usize, usize), r: usize, c: usize) -> usize {
     r * shape.1 + c
 }
 
+/// `out[c] = f(a[c], b[c])` where a one-element row repeats along the row.
+#[inline]
+fn zip_broadcast<T: Scalar>(out: &mut [T], a: &[T], b: &[T], f: impl Fn(T, T) -> T) {
+    match (a.len(), b.len()) {
+        (x, y) if x == y => out.iter_mut().zip(a.iter().zip(b)).for_each(|(o, (&x, &y))| *o = f(x, y)),
+        (1, _) => out.iter_mut().zip(b).for_each(|(o, &y)| *o = f(a[0], y)),
+        _ => out.iter_mut().zip(a).for_each(|(o, &x)| *o = f(x, b[0])),
+    }
+}
+
 impl<T: Scalar> Graph<'_, T> {
     /// `a + b` with broadcasting (bias add: `x + b` with `b` of `1 x n`).
     pub fn add(&mut self, a: Var, b: Var) -> Var {
@@ -53,43 +63,40 @@ impl<T: Scalar> Graph<'_, T> {
     }
 
     fn binary(&mut self, kind: BinaryKind, a: Var, b: Var) -> Var {
-        let (av, bv) = (self.value(a), self.value(b));
-        let (sa, sb) = (av.shape(), bv.shape());
+        let (sa, sb) = (self.value(a).shape(), self.value(b).shape());
         let shape = broadcast_shape(sa, sb, &format!("{kind:?}"));
-        let f = |x: T, y: T| match kind {
-            BinaryKind::Add => x + y,
-            BinaryKind::Sub => x - y,
-            BinaryKind::Mul => x * y,
-        };
-        let out = if sa == sb {
-            let data = av.data().iter().zip(bv.data()).map(|(&x, &y)| f(x, y)).collect();
-            Tensor::from_vec(shape.0, shape.1, data).expect("same shape")
-        } else {
-            let (ad, bd) = (av.data(), bv.data());
-            Tensor::from_fn(shape.0, shape.1, |r, c| f(ad[at(sa, r, c)], bd[at(sb, r, c)]))
-        };
+        let mut out = self.alloc(shape.0, shape.1);
+        let (av, bv) = (self.value(a), self.value(b));
+        for r in 0..shape.0 {
+            let ar = av.row(if sa.0 == 1 { 0 } else { r });
+            let br = bv.row(if sb.0 == 1 { 0 } else { r });
+            let o = out.row_mut(r);
+            match kind {
+                BinaryKind::Add => zip_broadcast(o, ar, br, |x, y| x + y),
+                BinaryKind::Sub => zip_broadcast(o, ar, br, |x, y| x - y),
+                BinaryKind::Mul => zip_broadcast(o, ar, br, |x, y| x * y),
+            }
+        }
         self.push(out, Op::Binary(kind, a, b))
     }
 
     /// Element-wise minimum of two same-shape tensors (the twin-Q min, eq. 7).
     /// The gradient goes to `a` where `a <= b`, else to `b`.
     pub fn minimum(&mut self, a: Var, b: Var) -> Var {
+        let shape = self.value(a).shape();
+        assert_eq!(shape, self.value(b).shape(), "minimum: {shape:?} vs {:?}", self.value(b).shape());
+        let mut out = self.alloc(shape.0, shape.1);
         let (av, bv) = (self.value(a), self.value(b));
-        assert_eq!(av.shape(), bv.shape(), "minimum: {:?} vs {:?}", av.shape(), bv.shape());
-        let data = av.data().iter().zip(bv.data()).map(|(&x, &y)| if x <= y { x } else { y }).collect();
-        let out = Tensor::from_vec(av.rows(), av.cols(), data).expect("same shape");
+        for (o, (&x, &y)) in out.data_mut().iter_mut().zip(av.data().iter().zip(bv.data())) {
+            *o = if x <= y { x } else { y };
+        }
         self.push(out, Op::Min(a, b))
     }
 }
 
 /// Adds `sign * g` (times `factor`, the other operand of a product) into
 /// `slot`, summing over the dimensions `slot` was broadcast along.
-fn accumulate<T: Scalar>(
-    slot: &mut Tensor<T>,
-    g: &Tensor<T>,
-    factor: Option<&Tensor<T>>,
-    sign: T,
-) {
+fn accumulate<T: Scalar>(slot: &mut Tensor<T>, g: &Tensor<T>, factor: Option<&Tensor<T>>, sign: T) {
     let shape = slot.shape();
     let (rows, cols) = g.shape();
     let fshape = factor.map(Tensor::shape);

@@ -11,7 +11,7 @@ impl<T: Scalar> Graph<'_, T> {
         assert!(!xs.is_empty(), "concat of nothing");
         let rows = self.value(xs[0]).rows();
         let cols: usize = xs.iter().map(|&v| self.value(v).cols()).sum();
-        let mut out = Tensor::zeros(rows, cols);
+        let mut out = self.alloc(rows, cols);
         for r in 0..rows {
             let mut c0 = 0;
             for &v in xs {
@@ -26,19 +26,29 @@ impl<T: Scalar> Graph<'_, T> {
 
     /// Columns `start..end`.
     pub fn slice_cols(&mut self, a: Var, start: usize, end: usize) -> Var {
-        let x = self.value(a);
-        assert!(start <= end && end <= x.cols(), "slice_cols {start}..{end} of {:?}", x.shape());
-        let out = Tensor::from_fn(x.rows(), end - start, |r, c| x.get(r, start + c));
+        let (rows, cols) = self.value(a).shape();
+        assert!(start <= end && end <= cols, "slice_cols {start}..{end} of {rows}x{cols}");
+        let mut out = self.alloc(rows, end - start);
+        for r in 0..rows {
+            out.row_mut(r).copy_from_slice(&self.value(a).row(r)[start..end]);
+        }
         self.push(out, Op::Slice(a, start))
     }
 
     /// Columns `indices[0], indices[1], ...` (repeats allowed).
     pub fn gather_cols(&mut self, a: Var, indices: &[usize]) -> Var {
-        let x = self.value(a);
-        if let Some(&bad) = indices.iter().find(|&&i| i >= x.cols()) {
-            panic!("gather_cols: index {bad} out of {} columns", x.cols());
+        let (rows, cols) = self.value(a).shape();
+        if let Some(&bad) = indices.iter().find(|&&i| i >= cols) {
+            panic!("gather_cols: index {bad} out of {cols} columns");
         }
-        let out = Tensor::from_fn(x.rows(), indices.len(), |r, c| x.get(r, indices[c]));
+        let mut out = self.alloc(rows, indices.len());
+        let x = self.value(a);
+        for r in 0..rows {
+            let src = x.row(r);
+            for (o, &i) in out.row_mut(r).iter_mut().zip(indices) {
+                *o = src[i];
+            }
+        }
         self.push(out, Op::Gather(a, indices.to_vec()))
     }
 }

@@ -5,9 +5,9 @@
 //! factor shows), and compares the tape's gradient with
 //! `(loss(x + h) - loss(x - h)) / 2h` for every input element.
 
+use crate::Tensor;
 use crate::graph::{Graph, Var};
 use crate::init::{seeded_rng, uniform};
-use crate::Tensor;
 
 const H: f64 = 1e-6;
 const TOL: f64 = 1e-6;
@@ -72,6 +72,12 @@ fn matmul() {
 }
 
 #[test]
+fn linear() {
+    let ins = vec![rand(3, 4, -1.0, 1.0, 40), rand(4, 5, -1.0, 1.0, 41), rand(1, 5, -1.0, 1.0, 42)];
+    check("linear", ins, &|g, v| g.linear(v[0], v[1], v[2]));
+}
+
+#[test]
 fn add_sub_mul_same_shape_and_broadcast() {
     let shapes = [((3, 4), (3, 4)), ((3, 4), (1, 4)), ((3, 4), (3, 1)), ((3, 1), (1, 1)), ((1, 4), (3, 4))];
     for (k, (sa, sb)) in shapes.into_iter().enumerate() {
@@ -95,9 +101,11 @@ fn activations() {
     check("relu", vec![away_from_zero(3, 4, 6)], &|g, v| g.relu(v[0]));
     check("tanh", vec![rand(3, 4, -2.0, 2.0, 7)], &|g, v| g.tanh(v[0]));
     check("softplus", vec![rand(3, 4, -30.0, 30.0, 8)], &|g, v| g.softplus(v[0]));
-    check("clamp", vec![rand(3, 4, -3.0, 3.0, 9).map(|x| if (x.abs() - 1.0).abs() < 0.05 { x * 1.2 } else { x })], &|g, v| {
-        g.clamp(v[0], -1.0, 1.0)
-    });
+    check(
+        "clamp",
+        vec![rand(3, 4, -3.0, 3.0, 9).map(|x| if (x.abs() - 1.0).abs() < 0.05 { x * 1.2 } else { x })],
+        &|g, v| g.clamp(v[0], -1.0, 1.0),
+    );
 }
 
 #[test]
@@ -136,7 +144,8 @@ fn columns() {
 
 #[test]
 fn mix() {
-    let ins = vec![rand(4, 3, 0.0, 1.0, 26), rand(4, 5, -1.0, 1.0, 27), rand(4, 5, -1.0, 1.0, 28), rand(4, 5, -1.0, 1.0, 29)];
+    let ins =
+        vec![rand(4, 3, 0.0, 1.0, 26), rand(4, 5, -1.0, 1.0, 27), rand(4, 5, -1.0, 1.0, 28), rand(4, 5, -1.0, 1.0, 29)];
     check("mix", ins, &|g, v| g.mix(v[0], &v[1..]));
 }
 

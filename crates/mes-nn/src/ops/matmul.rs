@@ -11,11 +11,44 @@ impl<T: Scalar> Graph<'_, T> {
     /// # Panics
     /// If `a.cols() != b.rows()`.
     pub fn matmul(&mut self, a: Var, b: Var) -> Var {
-        let (av, bv) = (self.value(a), self.value(b));
-        assert_eq!(av.cols(), bv.rows(), "matmul: {:?} * {:?}", av.shape(), bv.shape());
-        let mut out = Tensor::zeros(av.rows(), bv.cols());
-        matmul(&mut out, Operand::Plain(av), Operand::Plain(bv), false);
+        let (sa, sb) = (self.value(a).shape(), self.value(b).shape());
+        assert_eq!(sa.1, sb.0, "matmul: {sa:?} * {sb:?}");
+        let mut out = self.alloc(sa.0, sb.1);
+        matmul(&mut out, Operand::Plain(self.value(a)), Operand::Plain(self.value(b)), false);
         self.push(out, Op::MatMul(a, b))
+    }
+}
+
+impl<T: Scalar> Graph<'_, T> {
+    /// `x W + b` with the bias row `b` (`1 x n`) broadcast: one op instead of
+    /// a product and an add, so the output is written once (bias copied in,
+    /// product accumulated onto it).
+    ///
+    /// # Panics
+    /// If the shapes do not fit.
+    pub fn linear(&mut self, x: Var, w: Var, b: Var) -> Var {
+        let (sx, sw, sb) = (self.value(x).shape(), self.value(w).shape(), self.value(b).shape());
+        assert!(sx.1 == sw.0 && sb == (1, sw.1), "linear: {sx:?} * {sw:?} + {sb:?}");
+        let mut out = self.alloc(sx.0, sw.1);
+        let bias = self.value(b).data();
+        for r in 0..sx.0 {
+            out.row_mut(r).copy_from_slice(bias);
+        }
+        matmul(&mut out, Operand::Plain(self.value(x)), Operand::Plain(self.value(w)), true);
+        self.push(out, Op::Linear(x, w, b))
+    }
+}
+
+/// `dx += g W^T`, `dW += x^T g`, `db += sum over rows of g`.
+pub(super) fn backward_linear<T: Scalar>(x: Var, w: Var, b: Var, g: &Tensor<T>, bp: &mut Backprop<'_, '_, T>) {
+    backward(x, w, g, bp);
+    if bp.wants(b) {
+        let db = bp.slot(b).data_mut();
+        for r in 0..g.rows() {
+            for (d, &gi) in db.iter_mut().zip(g.row(r)) {
+                *d += gi;
+            }
+        }
     }
 }
 

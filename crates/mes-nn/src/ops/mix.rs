@@ -5,13 +5,15 @@ use crate::graph::{Backprop, Graph, Var};
 use crate::ops::Op;
 use crate::{Scalar, Tensor};
 
-/// `out[b, :] += sum_k w[b, k] * x_k[b, :]`, the forward kernel shared with
-/// the no-graph inference paths.
+/// `out[b, :] = sum_k w[b, k] * x_k[b, :]` (overwrites `out`).
 pub(crate) fn mix_into<T: Scalar>(w: &Tensor<T>, xs: &[&Tensor<T>], out: &mut Tensor<T>) {
     for r in 0..out.rows() {
         let wr = w.row(r);
         let o = out.row_mut(r);
-        for (k, x) in xs.iter().enumerate() {
+        for (oi, &xi) in o.iter_mut().zip(xs[0].row(r)) {
+            *oi = wr[0] * xi;
+        }
+        for (k, x) in xs.iter().enumerate().skip(1) {
             let wk = wr[k];
             for (oi, &xi) in o.iter_mut().zip(x.row(r)) {
                 *oi += wk * xi;
@@ -26,14 +28,20 @@ impl<T: Scalar> Graph<'_, T> {
     /// # Panics
     /// If `weights` is not `B x xs.len()` or the `xs` differ in shape.
     pub fn mix(&mut self, weights: Var, xs: &[Var]) -> Var {
-        let w = self.value(weights);
         let shape = self.value(xs[0]).shape();
-        assert_eq!(w.shape(), (shape.0, xs.len()), "mix: weights {:?} for {} tensors of {shape:?}", w.shape(), xs.len());
+        let mut out = self.alloc(shape.0, shape.1);
+        let w = self.value(weights);
+        assert_eq!(
+            w.shape(),
+            (shape.0, xs.len()),
+            "mix: weights {:?} for {} tensors of {shape:?}",
+            w.shape(),
+            xs.len()
+        );
         let values: Vec<&Tensor<T>> = xs.iter().map(|&v| self.value(v)).collect();
         for x in &values {
             assert_eq!(x.shape(), shape, "mix: tensors of {shape:?} and {:?}", x.shape());
         }
-        let mut out = Tensor::zeros(shape.0, shape.1);
         mix_into(w, &values, &mut out);
         self.push(out, Op::Mix(weights, xs.to_vec()))
     }

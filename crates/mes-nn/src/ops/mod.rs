@@ -21,6 +21,7 @@ use crate::{Scalar, Tensor};
 pub(crate) enum Op<T> {
     Leaf,
     MatMul(Var, Var),
+    Linear(Var, Var, Var),
     Binary(binary::BinaryKind, Var, Var),
     Min(Var, Var),
     Unary(unary::UnaryKind<T>, Var),
@@ -39,6 +40,11 @@ impl<T: Scalar> Op<T> {
             Op::Leaf => {}
             Op::MatMul(a, b) | Op::Binary(_, a, b) | Op::Min(a, b) => {
                 f(*a);
+                f(*b);
+            }
+            Op::Linear(x, w, b) => {
+                f(*x);
+                f(*w);
                 f(*b);
             }
             Op::Unary(_, a)
@@ -61,6 +67,7 @@ impl<T: Scalar> Op<T> {
         match self {
             Op::Leaf => {}
             Op::MatMul(a, b) => matmul::backward(*a, *b, g, bp),
+            Op::Linear(x, w, b) => matmul::backward_linear(*x, *w, *b, g, bp),
             Op::Binary(kind, a, b) => binary::backward(*kind, *a, *b, g, bp),
             Op::Min(a, b) => binary::backward_min(*a, *b, g, bp),
             Op::Unary(kind, a) => unary::backward(kind, *a, out, g, bp),

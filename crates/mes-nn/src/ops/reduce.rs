@@ -14,16 +14,19 @@ pub(crate) enum ReduceKind {
 
 impl<T: Scalar> Graph<'_, T> {
     fn reduce(&mut self, kind: ReduceKind, a: Var) -> Var {
+        let rows = self.value(a).rows();
+        let mut out = self.alloc(if matches!(kind, ReduceKind::SumAll | ReduceKind::MeanAll) { 1 } else { rows }, 1);
         let x = self.value(a);
         let row_sum = |r: usize| x.row(r).iter().fold(T::ZERO, |s, &v| s + v);
         let n = T::from_f64(x.len() as f64);
         let width = T::from_f64(x.cols() as f64);
-        let out = match kind {
-            ReduceKind::SumAll => Tensor::scalar((0..x.rows()).fold(T::ZERO, |s, r| s + row_sum(r))),
-            ReduceKind::MeanAll => Tensor::scalar((0..x.rows()).fold(T::ZERO, |s, r| s + row_sum(r)) / n),
-            ReduceKind::SumRows => Tensor::from_fn(x.rows(), 1, |r, _| row_sum(r)),
-            ReduceKind::MeanRows => Tensor::from_fn(x.rows(), 1, |r, _| row_sum(r) / width),
-        };
+        let total = || (0..rows).fold(T::ZERO, |s, r| s + row_sum(r));
+        match kind {
+            ReduceKind::SumAll => out.data_mut()[0] = total(),
+            ReduceKind::MeanAll => out.data_mut()[0] = total() / n,
+            ReduceKind::SumRows => out.data_mut().iter_mut().enumerate().for_each(|(r, o)| *o = row_sum(r)),
+            ReduceKind::MeanRows => out.data_mut().iter_mut().enumerate().for_each(|(r, o)| *o = row_sum(r) / width),
+        }
         self.push(out, Op::Reduce(kind, a))
     }
 

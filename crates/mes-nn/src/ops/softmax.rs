@@ -29,20 +29,20 @@ pub(crate) fn softmax_row<T: Scalar>(x: &[T], out: &mut [T]) {
 impl<T: Scalar> Graph<'_, T> {
     /// Softmax of each row: non-negative, each row sums to 1.
     pub fn softmax(&mut self, a: Var) -> Var {
-        let x = self.value(a);
-        let mut out = Tensor::zeros(x.rows(), x.cols());
-        for r in 0..x.rows() {
-            softmax_row(x.row(r), out.row_mut(r));
+        let (rows, cols) = self.value(a).shape();
+        let mut out = self.alloc(rows, cols);
+        for r in 0..rows {
+            softmax_row(self.value(a).row(r), out.row_mut(r));
         }
         self.push(out, Op::Softmax(a))
     }
 
     /// Log of the softmax of each row, computed stably.
     pub fn log_softmax(&mut self, a: Var) -> Var {
-        let x = self.value(a);
-        let mut out = Tensor::zeros(x.rows(), x.cols());
-        for r in 0..x.rows() {
-            log_softmax_row(x.row(r), out.row_mut(r));
+        let (rows, cols) = self.value(a).shape();
+        let mut out = self.alloc(rows, cols);
+        for r in 0..rows {
+            log_softmax_row(self.value(a).row(r), out.row_mut(r));
         }
         self.push(out, Op::LogSoftmax(a))
     }

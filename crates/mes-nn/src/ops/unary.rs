@@ -81,7 +81,11 @@ impl<T: Scalar> UnaryKind<T> {
 
 impl<T: Scalar> Graph<'_, T> {
     fn unary(&mut self, kind: UnaryKind<T>, a: Var) -> Var {
-        let out = self.value(a).map(|x| kind.apply(x));
+        let (rows, cols) = self.value(a).shape();
+        let mut out = self.alloc(rows, cols);
+        for (o, &x) in out.data_mut().iter_mut().zip(self.value(a).data()) {
+            *o = kind.apply(x);
+        }
         self.push(out, Op::Unary(kind, a))
     }
 
