@@ -4,3 +4,5 @@
 
 mod alloc;
 mod nn;
+mod pd;
+mod reward;

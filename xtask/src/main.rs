@@ -2,6 +2,8 @@
 //! always builds this in release mode.
 
 mod bench;
+mod run_config;
+mod train;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -17,10 +19,16 @@ struct Cli {
 enum Command {
     /// Run the criterion benches of every crate and print a table of medians.
     Bench(bench::BenchArgs),
+    /// Train a SAC agent from a run config, or resume a run.
+    Train(train::TrainArgs),
+    /// Evaluate a trained policy deterministically; prints one JSON line.
+    Eval(train::EvalArgs),
 }
 
 fn main() -> Result<()> {
     match Cli::parse().command {
         Command::Bench(args) => bench::run(&args),
+        Command::Train(args) => train::train(&args),
+        Command::Eval(args) => train::eval(&args),
     }
 }

@@ -39,10 +39,10 @@ impl AdamConfig {
         if !(self.eps > 0.0) {
             return bad("eps", self.eps, "must be positive");
         }
-        if let Some(c) = self.max_grad_norm {
-            if !(c > 0.0) {
-                return bad("max_grad_norm", c, "must be positive");
-            }
+        if let Some(c) = self.max_grad_norm
+            && !(c > 0.0)
+        {
+            return bad("max_grad_norm", c, "must be positive");
         }
         Ok(())
     }
@@ -130,11 +130,12 @@ impl<T: Scalar> Adam<T> {
         let (b1, b2, eps, clip) = (T::from_f64(c.beta1), T::from_f64(c.beta2), T::from_f64(c.eps), T::from_f64(clip));
         for (i, p) in params.into_iter().enumerate() {
             let (m, v) = (self.state.m[i].data_mut(), self.state.v[i].data_mut());
-            for (j, (pj, &gj)) in p.data_mut().iter_mut().zip(grads[i].data()).enumerate() {
+            let moments = m.iter_mut().zip(v.iter_mut());
+            for ((pj, &gj), (mj, vj)) in p.data_mut().iter_mut().zip(grads[i].data()).zip(moments) {
                 let g = gj * clip;
-                m[j] = b1 * m[j] + (T::ONE - b1) * g;
-                v[j] = b2 * v[j] + (T::ONE - b2) * g * g;
-                *pj -= step_size * m[j] / (v[j].sqrt() / bias2_sqrt + eps);
+                *mj = b1 * *mj + (T::ONE - b1) * g;
+                *vj = b2 * *vj + (T::ONE - b2) * g * g;
+                *pj -= step_size * *mj / (vj.sqrt() / bias2_sqrt + eps);
             }
         }
         Ok(norm)

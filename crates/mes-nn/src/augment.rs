@@ -69,6 +69,7 @@ impl<T: Scalar> Mlp<T> {
             .map(|(l, layer)| {
                 let (rows, cols) = (spec.sizes[l], spec.sizes[l + 1]);
                 let mut weight = Tensor::zeros(rows, cols);
+                // Only the first layer's rows move; deeper ones keep their index.
                 for r in 0..layer.fan_in() {
                     let dst = if l == 0 { row_of[r] } else { r };
                     weight.row_mut(dst)[..layer.fan_out()].copy_from_slice(layer.weight.row(r));

@@ -124,6 +124,86 @@ pub fn save_bytes<N: Persist>(net: &N, extra: &[(&str, &str)]) -> Result<Vec<u8>
         .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })
 }
 
+/// A file of arbitrary named f32 tensors (optimiser moments, replay
+/// buffers) with string metadata.
+pub fn tensors_to_bytes(tensors: &[(String, &Tensor<f32>)], meta: &[(&str, &str)]) -> Result<Vec<u8>, NnError> {
+    let buffers: Vec<Vec<u8>> = tensors.iter().map(|(_, t)| bytes_of(t)).collect();
+    let views = tensors
+        .iter()
+        .zip(&buffers)
+        .map(|((n, t), b)| TensorView::new(Dtype::F32, vec![t.rows(), t.cols()], b).map(|v| (n.clone(), v)))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })?;
+    let meta = meta.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    safetensors::serialize(views, Some(meta))
+        .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })
+}
+
+/// Reads a file written by [`tensors_to_bytes`]: its tensors by name and its metadata.
+pub fn tensors_from_bytes(bytes: &[u8], path: &Path) -> Result<NamedTensors, NnError> {
+    let file = parse(bytes, path)?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| format_error(path, e))?;
+    let mut tensors = HashMap::new();
+    for (name, view) in file.tensors() {
+        let (rows, cols) = match *view.shape() {
+            [r, c] => (r, c),
+            ref s => {
+                return Err(NnError::TensorShape { path: path.into(), name, expected: vec![0, 0], found: s.to_vec() });
+            }
+        };
+        if view.dtype() != Dtype::F32 {
+            return Err(NnError::TensorDtype {
+                path: path.into(),
+                name,
+                expected: "F32".into(),
+                found: format!("{:?}", view.dtype()),
+            });
+        }
+        let data = view.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
+        tensors.insert(name, Tensor::from_vec(rows, cols, data)?);
+    }
+    Ok(NamedTensors { path: path.to_path_buf(), tensors, meta: header.metadata().clone().unwrap_or_default() })
+}
+
+/// Tensors read from a file, taken out by name with errors that name the file.
+#[derive(Debug)]
+pub struct NamedTensors {
+    path: PathBuf,
+    tensors: HashMap<String, Tensor<f32>>,
+    pub meta: HashMap<String, String>,
+}
+
+impl NamedTensors {
+    /// Removes and returns tensor `name`, checking its shape.
+    pub fn take(&mut self, name: &str, rows: usize, cols: usize) -> Result<Tensor<f32>, NnError> {
+        let t = self
+            .tensors
+            .remove(name)
+            .ok_or_else(|| NnError::MissingTensor { path: self.path.clone(), name: name.into() })?;
+        if t.shape() != (rows, cols) {
+            return Err(NnError::TensorShape {
+                path: self.path.clone(),
+                name: name.into(),
+                expected: vec![rows, cols],
+                found: vec![t.rows(), t.cols()],
+            });
+        }
+        Ok(t)
+    }
+
+    /// Removes and returns tensor `name` whatever its shape.
+    pub fn take_any(&mut self, name: &str) -> Result<Tensor<f32>, NnError> {
+        self.tensors.remove(name).ok_or_else(|| NnError::MissingTensor { path: self.path.clone(), name: name.into() })
+    }
+
+    pub fn meta(&self, key: &str) -> Result<&str, NnError> {
+        self.meta
+            .get(key)
+            .map(String::as_str)
+            .ok_or_else(|| NnError::Metadata { path: self.path.clone(), message: format!("no `{key}` entry") })
+    }
+}
+
 /// Writes `net` to `path` atomically (temporary file, then rename).
 pub fn save<N: Persist>(net: &N, path: &Path) -> Result<(), NnError> {
     if let Some(name) = net.params().iter().zip(net.param_names()).find(|(t, _)| !t.is_finite()).map(|(_, n)| n) {

@@ -35,7 +35,10 @@ pub use behaviour::{BehaviourNet, GateWorkspace, MultiExpertConfig};
 pub use error::NnError;
 pub use graph::{Graph, Var};
 pub use init::{Rng, seeded_rng, uniform};
-pub use io::{Persist, load, load_bytes, load_params_into, save, save_bytes, write_atomic};
+pub use io::{
+    NamedTensors, Persist, load, load_bytes, load_params_into, save, save_bytes, tensors_from_bytes, tensors_to_bytes,
+    write_atomic,
+};
 pub use linear::Linear;
 pub use matmul::{PARALLEL_MIN_FLOPS, set_threads, threads};
 pub use mela::{MelaNet, MelaWorkspace};

@@ -6,7 +6,7 @@ use crate::{Scalar, Tensor};
 
 /// A free list of buffers. Hand it to [`crate::Graph::with_pool`] and take
 /// it back with [`crate::Graph::into_pool`] to reuse one pass's memory in the next.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct TensorPool<T = f32> {
     free: Vec<Vec<T>>,
 }
@@ -59,7 +59,7 @@ impl<T: Scalar> TensorPool<T> {
 
     /// Returns a tensor's buffer for reuse.
     pub fn recycle(&mut self, t: Tensor<T>) {
-        if t.len() > 0 {
+        if !t.is_empty() {
             self.free.push(t.into_vec());
         }
     }

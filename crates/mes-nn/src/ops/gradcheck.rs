@@ -113,6 +113,7 @@ fn exp_log_square() {
     check("exp", vec![rand(3, 4, -2.0, 2.0, 11)], &|g, v| g.exp(v[0]));
     check("log", vec![rand(3, 4, 0.2, 3.0, 12)], &|g, v| g.log(v[0]));
     check("square", vec![rand(3, 4, -2.0, 2.0, 13)], &|g, v| g.square(v[0]));
+    check("sqrt", vec![rand(3, 4, 0.2, 3.0, 14)], &|g, v| g.sqrt(v[0]));
 }
 
 #[test]

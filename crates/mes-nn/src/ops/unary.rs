@@ -14,6 +14,7 @@ pub(crate) enum UnaryKind<T> {
     Log,
     Softplus,
     Square,
+    Sqrt,
     Clamp(T, T),
 }
 
@@ -34,21 +35,6 @@ fn sigmoid<T: Scalar>(x: T) -> T {
 }
 
 impl<T: Scalar> UnaryKind<T> {
-    #[inline]
-    fn apply(&self, x: T) -> T {
-        match *self {
-            UnaryKind::Scale(s) => x * s,
-            UnaryKind::AddScalar(s) => x + s,
-            UnaryKind::Relu => x.max(T::ZERO),
-            UnaryKind::Tanh => x.tanh(),
-            UnaryKind::Exp => x.exp(),
-            UnaryKind::Log => x.ln(),
-            UnaryKind::Softplus => softplus(x),
-            UnaryKind::Square => x * x,
-            UnaryKind::Clamp(lo, hi) => x.max(lo).min(hi),
-        }
-    }
-
     /// d out / d x from the input `x` and the output `y`.
     #[inline]
     fn derivative(&self, x: T, y: T) -> T {
@@ -67,6 +53,7 @@ impl<T: Scalar> UnaryKind<T> {
             UnaryKind::Log => T::ONE / x,
             UnaryKind::Softplus => sigmoid(x),
             UnaryKind::Square => x + x,
+            UnaryKind::Sqrt => T::ONE / (y + y),
             // As PyTorch: the gradient passes where lo <= x <= hi.
             UnaryKind::Clamp(lo, hi) => {
                 if x >= lo && x <= hi {
@@ -79,12 +66,40 @@ impl<T: Scalar> UnaryKind<T> {
     }
 }
 
+/// `out = f(x)` element-wise. Each kind calls this with its own closure,
+/// so the loop is monomorphised per kind and vectorises (a `match` per
+/// element would not).
+#[inline]
+fn map_into<T: Scalar>(out: &mut [T], x: &[T], f: impl Fn(T) -> T) {
+    for (o, &xi) in out.iter_mut().zip(x) {
+        *o = f(xi);
+    }
+}
+
+/// `s += g * f(x, y)` element-wise, monomorphised per kind as [`map_into`].
+#[inline]
+fn accumulate_into<T: Scalar>(s: &mut [T], x: &[T], y: &[T], g: &[T], f: impl Fn(T, T) -> T) {
+    for (((si, &xi), &yi), &gi) in s.iter_mut().zip(x).zip(y).zip(g) {
+        *si += gi * f(xi, yi);
+    }
+}
+
 impl<T: Scalar> Graph<'_, T> {
     fn unary(&mut self, kind: UnaryKind<T>, a: Var) -> Var {
         let (rows, cols) = self.value(a).shape();
         let mut out = self.alloc(rows, cols);
-        for (o, &x) in out.data_mut().iter_mut().zip(self.value(a).data()) {
-            *o = kind.apply(x);
+        let (o, x) = (out.data_mut(), self.value(a).data());
+        match kind {
+            UnaryKind::Scale(s) => map_into(o, x, |v| v * s),
+            UnaryKind::AddScalar(s) => map_into(o, x, |v| v + s),
+            UnaryKind::Relu => map_into(o, x, |v| if v > T::ZERO { v } else { T::ZERO }),
+            UnaryKind::Tanh => map_into(o, x, T::tanh),
+            UnaryKind::Exp => map_into(o, x, T::exp),
+            UnaryKind::Log => map_into(o, x, T::ln),
+            UnaryKind::Softplus => map_into(o, x, softplus),
+            UnaryKind::Square => map_into(o, x, |v| v * v),
+            UnaryKind::Sqrt => map_into(o, x, T::sqrt),
+            UnaryKind::Clamp(lo, hi) => map_into(o, x, |v| v.max(lo).min(hi)),
         }
         self.push(out, Op::Unary(kind, a))
     }
@@ -132,6 +147,12 @@ impl<T: Scalar> Graph<'_, T> {
         self.unary(UnaryKind::Square, a)
     }
 
+    /// `sqrt(a)`; its gradient is infinite at 0, so add a small constant first
+    /// when `a` can be 0 (as in a norm).
+    pub fn sqrt(&mut self, a: Var) -> Var {
+        self.unary(UnaryKind::Sqrt, a)
+    }
+
     /// `min(max(a, lo), hi)` (the SAC log-std clamp).
     pub fn clamp(&mut self, a: Var, lo: T, hi: T) -> Var {
         self.unary(UnaryKind::Clamp(lo, hi), a)
@@ -149,8 +170,12 @@ pub(super) fn backward<T: Scalar>(
         return;
     }
     let x = bp.value(a);
-    let slot = bp.slot(a);
-    for (((s, &xi), &yi), &gi) in slot.data_mut().iter_mut().zip(x.data()).zip(out.data()).zip(g.data()) {
-        *s += gi * kind.derivative(xi, yi);
+    let s = bp.slot(a).data_mut();
+    let (x, y, g) = (x.data(), out.data(), g.data());
+    match *kind {
+        UnaryKind::Relu => accumulate_into(s, x, y, g, |x, _| if x > T::ZERO { T::ONE } else { T::ZERO }),
+        UnaryKind::Tanh => accumulate_into(s, x, y, g, |_, y| T::ONE - y * y),
+        UnaryKind::Square => accumulate_into(s, x, y, g, |x, _| x + x),
+        other => accumulate_into(s, x, y, g, |x, y| other.derivative(x, y)),
     }
 }

@@ -1,0 +1,235 @@
+//! Checkpoints: everything a run needs to continue bit-identically.
+//!
+//! `OUT/checkpoints/epoch-NNNNNN/` holds the networks (safetensors), the
+//! optimiser moments and temperature (`optim.safetensors`), optionally the
+//! replay buffer (`replay.safetensors`), counters and the generator state
+//! (`state.json`) and the run config (`config.toml`). It is written as a
+//! `.tmp` directory and renamed; then `OUT/checkpoints/latest` is replaced
+//! atomically by the new name, and older checkpoints are removed. A
+//! checkpoint with a non-finite parameter is never written.
+
+use std::path::Path;
+
+use mes_nn::{AdamState, Module, NamedTensors, Tensor, tensors_from_bytes, tensors_to_bytes, write_atomic};
+use serde::{Deserialize, Serialize};
+
+use crate::trainer::{Progress, Trainer};
+use crate::{PolicyNet, ReplayBuffer, SacError};
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct State {
+    epoch: usize,
+    env_steps: u64,
+    episodes: u64,
+    updates: u64,
+    wall_s: f64,
+    term_names: Vec<String>,
+    actor_kind: String,
+    rng_seed: String,
+    rng_stream: u64,
+    rng_word_pos: String,
+    /// `[len, pos, capacity]`, or `None` when the replay buffer was not saved.
+    replay: Option<[usize; 3]>,
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SacError + '_ {
+    move |source| SacError::Io { path: path.to_path_buf(), source }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn unhex(s: &str) -> Option<[u8; 32]> {
+    let mut out = [0u8; 32];
+    if s.len() != 64 {
+        return None;
+    }
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = u8::from_str_radix(&s[2 * i..2 * i + 2], 16).ok()?;
+    }
+    Some(out)
+}
+
+fn adam_tensors<'a>(prefix: &str, state: &'a AdamState, out: &mut Vec<(String, &'a Tensor)>) {
+    for (i, (m, v)) in state.m.iter().zip(&state.v).enumerate() {
+        out.push((format!("{prefix}.m.{i}"), m));
+        out.push((format!("{prefix}.v.{i}"), v));
+    }
+}
+
+fn adam_restore(prefix: &str, like: &AdamState, step: u64, file: &mut NamedTensors) -> Result<AdamState, SacError> {
+    let mut m = Vec::new();
+    let mut v = Vec::new();
+    for (i, t) in like.m.iter().enumerate() {
+        m.push(file.take(&format!("{prefix}.m.{i}"), t.rows(), t.cols())?);
+        v.push(file.take(&format!("{prefix}.v.{i}"), t.rows(), t.cols())?);
+    }
+    Ok(AdamState { step, m, v })
+}
+
+/// Writes a checkpoint of `t` under `dir` (usually `OUT/checkpoints`).
+pub(crate) fn save(t: &Trainer, dir: &Path) -> Result<(), SacError> {
+    let name = format!("epoch-{:06}", t.progress.epoch);
+    let tmp = dir.join(format!("{name}.tmp"));
+    let final_dir = dir.join(&name);
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(io_err(&tmp))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(io_err(&tmp))?;
+    let sac = &t.sac;
+    sac.actor.save(&tmp.join("actor.safetensors"))?;
+    mes_nn::save(&sac.q1, &tmp.join("q1.safetensors"))?;
+    mes_nn::save(&sac.q2, &tmp.join("q2.safetensors"))?;
+    if let Some((v, vt)) = &sac.v {
+        mes_nn::save(v, &tmp.join("v.safetensors"))?;
+        mes_nn::save(vt, &tmp.join("v_target.safetensors"))?;
+    }
+    if let Some((t1, t2)) = &sac.q_targets {
+        mes_nn::save(t1, &tmp.join("q1_target.safetensors"))?;
+        mes_nn::save(t2, &tmp.join("q2_target.safetensors"))?;
+    }
+    let mut optim: Vec<(String, &Tensor)> = vec![("log_alpha".into(), &sac.log_alpha)];
+    adam_tensors("actor", sac.actor_opt.state(), &mut optim);
+    adam_tensors("q", sac.q_opt.state(), &mut optim);
+    adam_tensors("alpha", sac.alpha_opt.state(), &mut optim);
+    if let Some(o) = &sac.v_opt {
+        adam_tensors("v", o.state(), &mut optim);
+    }
+    if let Some((name, _)) = optim.iter().find(|(_, t)| !t.is_finite()) {
+        return Err(mes_nn::NnError::NonFinite { name: name.clone() }.into());
+    }
+    let steps = [
+        ("actor_step", sac.actor_opt.state().step.to_string()),
+        ("q_step", sac.q_opt.state().step.to_string()),
+        ("alpha_step", sac.alpha_opt.state().step.to_string()),
+        ("v_step", sac.v_opt.as_ref().map_or(0, |o| o.state().step).to_string()),
+    ];
+    let meta: Vec<(&str, &str)> = steps.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    write_atomic(&tmp.join("optim.safetensors"), &tensors_to_bytes(&optim, &meta)?)?;
+    let replay = if t.train.checkpoint_replay {
+        let (tensors, meta) = t.replay.to_tensors();
+        let refs: Vec<(String, &Tensor)> = tensors.iter().map(|(n, t)| (n.clone(), t)).collect();
+        write_atomic(&tmp.join("replay.safetensors"), &tensors_to_bytes(&refs, &[])?)?;
+        Some(meta)
+    } else {
+        None
+    };
+    let state = State {
+        epoch: t.progress.epoch,
+        env_steps: t.progress.env_steps,
+        episodes: t.progress.episodes,
+        updates: sac.updates,
+        wall_s: t.progress.wall_s,
+        term_names: t.progress.term_names.clone(),
+        actor_kind: sac.actor.kind().into(),
+        rng_seed: hex(&t.rng.get_seed()),
+        rng_stream: t.rng.get_stream(),
+        rng_word_pos: t.rng.get_word_pos().to_string(),
+        replay,
+    };
+    let json = serde_json::to_string_pretty(&state).expect("state serialises");
+    write_atomic(&tmp.join("state.json"), json.as_bytes())?;
+    write_atomic(&tmp.join("config.toml"), t.config_toml.as_bytes())?;
+    if final_dir.exists() {
+        std::fs::remove_dir_all(&final_dir).map_err(io_err(&final_dir))?;
+    }
+    std::fs::rename(&tmp, &final_dir).map_err(io_err(&final_dir))?;
+    write_atomic(&dir.join("latest"), name.as_bytes())?;
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let path = entry.map_err(io_err(dir))?.path();
+        let stale =
+            path.is_dir() && path.file_name().is_some_and(|n| n.to_string_lossy().starts_with("epoch-") && *n != *name);
+        if stale {
+            std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
+        }
+    }
+    Ok(())
+}
+
+fn bad(path: &Path, message: impl Into<String>) -> SacError {
+    SacError::Checkpoint { path: path.to_path_buf(), message: message.into() }
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, SacError> {
+    std::fs::read(path).map_err(io_err(path))
+}
+
+fn load_mlp_into(net: &mut mes_nn::Mlp, path: &Path) -> Result<(), SacError> {
+    let loaded: mes_nn::Mlp = mes_nn::load(path)?;
+    if loaded.config() != net.config() {
+        return Err(bad(
+            path,
+            format!("network sizes {:?}, the config wants {:?}", loaded.config().sizes, net.config().sizes),
+        ));
+    }
+    *net = loaded;
+    Ok(())
+}
+
+/// Loads the checkpoint `dir/latest` names into `t` (built from the same config).
+pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
+    let latest = dir.join("latest");
+    let name = std::fs::read_to_string(&latest).map_err(io_err(&latest))?;
+    let ck = dir.join(name.trim());
+    let state_path = ck.join("state.json");
+    let state: State = serde_json::from_slice(&read(&state_path)?).map_err(|e| bad(&state_path, e.to_string()))?;
+    let sac = &mut t.sac;
+    if state.actor_kind != sac.actor.kind() {
+        return Err(bad(&ck, format!("actor is `{}`, the config wants `{}`", state.actor_kind, sac.actor.kind())));
+    }
+    let actor = PolicyNet::load(&state.actor_kind, &ck.join("actor.safetensors"))?;
+    if actor.param_names() != sac.actor.param_names()
+        || actor.params().iter().zip(sac.actor.params()).any(|(a, b)| a.shape() != b.shape())
+    {
+        return Err(bad(&ck, "the actor's shape differs from the config's"));
+    }
+    sac.actor = actor;
+    load_mlp_into(&mut sac.q1, &ck.join("q1.safetensors"))?;
+    load_mlp_into(&mut sac.q2, &ck.join("q2.safetensors"))?;
+    if let Some((v, vt)) = &mut sac.v {
+        load_mlp_into(v, &ck.join("v.safetensors"))?;
+        load_mlp_into(vt, &ck.join("v_target.safetensors"))?;
+    }
+    if let Some((t1, t2)) = &mut sac.q_targets {
+        load_mlp_into(t1, &ck.join("q1_target.safetensors"))?;
+        load_mlp_into(t2, &ck.join("q2_target.safetensors"))?;
+    }
+    let optim_path = ck.join("optim.safetensors");
+    let mut optim = tensors_from_bytes(&read(&optim_path)?, &optim_path)?;
+    let step = |optim: &NamedTensors, key: &str| -> Result<u64, SacError> {
+        optim.meta(key)?.parse().map_err(|_| bad(&optim_path, format!("`{key}` is not a count")))
+    };
+    sac.log_alpha = optim.take("log_alpha", 1, 1)?;
+    let s = adam_restore("actor", sac.actor_opt.state(), step(&optim, "actor_step")?, &mut optim)?;
+    sac.actor_opt.set_state(s)?;
+    let s = adam_restore("q", sac.q_opt.state(), step(&optim, "q_step")?, &mut optim)?;
+    sac.q_opt.set_state(s)?;
+    let s = adam_restore("alpha", sac.alpha_opt.state(), step(&optim, "alpha_step")?, &mut optim)?;
+    sac.alpha_opt.set_state(s)?;
+    if let Some(o) = &mut sac.v_opt {
+        let s = adam_restore("v", o.state(), step(&optim, "v_step")?, &mut optim)?;
+        o.set_state(s)?;
+    }
+    sac.updates = state.updates;
+    if let Some(meta) = state.replay {
+        let path = ck.join("replay.safetensors");
+        let mut file = tensors_from_bytes(&read(&path)?, &path)?;
+        let dims = (sac.obs_dim, sac.act_dim, t.replay.joint_pos_dim());
+        t.replay = ReplayBuffer::from_tensors(&mut file, meta, dims)?;
+    }
+    let seed = unhex(&state.rng_seed).ok_or_else(|| bad(&state_path, "rng_seed is not 64 hex digits"))?;
+    let word_pos: u128 = state.rng_word_pos.parse().map_err(|_| bad(&state_path, "rng_word_pos is not a number"))?;
+    t.rng = <mes_nn::Rng as rand::SeedableRng>::from_seed(seed);
+    t.rng.set_stream(state.rng_stream);
+    t.rng.set_word_pos(word_pos);
+    t.progress = Progress {
+        epoch: state.epoch,
+        env_steps: state.env_steps,
+        episodes: state.episodes,
+        wall_s: state.wall_s,
+        term_names: state.term_names,
+    };
+    Ok(())
+}

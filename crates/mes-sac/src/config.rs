@@ -1,0 +1,189 @@
+//! SAC and training-loop settings, as read from a run's TOML file.
+//!
+//! Defaults are stable-baselines3's SAC defaults (256x256 ReLU networks,
+//! batch 256, lr 3e-4, buffer 1e6, gamma 0.99, tau 0.005, automatic
+//! temperature from 1.0 with target entropy -dim(A)), with the paper's
+//! V-network variant; the learning-start default is SB3's 100 steps.
+
+use serde::{Deserialize, Serialize};
+
+use crate::SacError;
+use crate::error::config_error;
+
+/// Which critic SAC bootstraps from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Variant {
+    /// The paper's (eqs. 7-9): twin Q trained towards `r + gamma V_target(s')`,
+    /// a V network trained towards `min Q - alpha log pi`, Polyak-averaged target V.
+    ValueNet,
+    /// stable-baselines3 / CleanRL: no V; twin target Q networks, Polyak-averaged.
+    TwinQ,
+}
+
+/// The actor's network kind; critics are always plain MLPs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ActorKind {
+    Mlp,
+    /// MELA (eq. 15): `experts` experts and a gate, all reading the full observation.
+    Mela {
+        experts: usize,
+    },
+    /// MoE (eq. 17), same gating interface.
+    Moe {
+        experts: usize,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SacConfig {
+    pub variant: Variant,
+    /// Discount factor, in [0, 1). Typical 0.99.
+    pub gamma: f64,
+    /// Polyak coefficient of the target networks, in (0, 1]. Typical 0.005.
+    pub tau: f64,
+    pub batch_size: usize,
+    /// Replay capacity in transitions.
+    pub buffer_size: usize,
+    /// Uniformly random actions for this many env steps before learning.
+    pub learning_starts: usize,
+    /// Gradient updates per env step.
+    pub updates_per_step: usize,
+    /// Adam learning rate of actor, critics and temperature.
+    pub lr: f64,
+    /// Hidden layer sizes of every network (paper: [256, 256]).
+    pub hidden: Vec<usize>,
+    pub actor: ActorKind,
+    /// Initial temperature alpha (> 0).
+    pub init_alpha: f64,
+    /// Entropy target; `None` means `-dim(A)`.
+    pub target_entropy: Option<f64>,
+    /// Weight lambda of the smoothness loss `||mu(s) - q||_2` (eq. 5); 0 turns it off.
+    pub smoothness: f64,
+    /// Clamp of the policy's log standard deviation (SB3: -20, 2).
+    pub log_std_min: f64,
+    pub log_std_max: f64,
+    /// Optional global gradient-norm clip for every optimiser.
+    pub max_grad_norm: Option<f64>,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        Self {
+            variant: Variant::ValueNet,
+            gamma: 0.99,
+            tau: 0.005,
+            batch_size: 256,
+            buffer_size: 1_000_000,
+            learning_starts: 100,
+            updates_per_step: 1,
+            lr: 3e-4,
+            hidden: vec![256, 256],
+            actor: ActorKind::Mlp,
+            init_alpha: 1.0,
+            target_entropy: None,
+            smoothness: 0.0,
+            log_std_min: -20.0,
+            log_std_max: 2.0,
+            max_grad_norm: None,
+        }
+    }
+}
+
+impl SacConfig {
+    /// Checks every range; the error names the field as `sac.<name>`.
+    pub fn validate(&self) -> Result<(), SacError> {
+        if !(0.0..1.0).contains(&self.gamma) {
+            return Err(config_error("sac.gamma", self.gamma, "must be in [0, 1)"));
+        }
+        if !(self.tau > 0.0 && self.tau <= 1.0) {
+            return Err(config_error("sac.tau", self.tau, "must be in (0, 1]"));
+        }
+        if self.batch_size == 0 {
+            return Err(config_error("sac.batch_size", 0, "must be positive"));
+        }
+        if self.buffer_size < self.batch_size {
+            return Err(config_error("sac.buffer_size", self.buffer_size, "must hold at least one batch"));
+        }
+        if self.updates_per_step == 0 {
+            return Err(config_error("sac.updates_per_step", 0, "must be positive"));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return Err(config_error("sac.lr", self.lr, "must be positive and finite"));
+        }
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return Err(config_error("sac.hidden", format!("{:?}", self.hidden), "needs at least one positive size"));
+        }
+        if let ActorKind::Mela { experts } | ActorKind::Moe { experts } = self.actor
+            && experts == 0
+        {
+            return Err(config_error("sac.actor.experts", 0, "needs at least one expert"));
+        }
+        if !(self.init_alpha > 0.0 && self.init_alpha.is_finite()) {
+            return Err(config_error("sac.init_alpha", self.init_alpha, "must be positive and finite"));
+        }
+        if !(self.smoothness >= 0.0 && self.smoothness.is_finite()) {
+            return Err(config_error("sac.smoothness", self.smoothness, "must be non-negative"));
+        }
+        if !(self.log_std_min < self.log_std_max) {
+            return Err(config_error("sac.log_std_min", self.log_std_min, "must be below log_std_max"));
+        }
+        if let Some(c) = self.max_grad_norm
+            && !(c > 0.0)
+        {
+            return Err(config_error("sac.max_grad_norm", c, "must be positive"));
+        }
+        Ok(())
+    }
+}
+
+/// The training loop's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub seed: u64,
+    pub epochs: usize,
+    /// Env steps per epoch (the paper: 1000).
+    pub steps_per_epoch: usize,
+    /// Deterministic evaluation every this many epochs (0: never).
+    pub eval_every: usize,
+    pub eval_episodes: usize,
+    /// Checkpoint every this many epochs (0: only at the end).
+    pub checkpoint_every: usize,
+    /// Store the replay buffer in checkpoints, for bit-identical resumption.
+    pub checkpoint_replay: bool,
+    /// Draw a progress bar on the terminal.
+    pub progress: bool,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            epochs: 20,
+            steps_per_epoch: 1000,
+            eval_every: 1,
+            eval_episodes: 10,
+            checkpoint_every: 1,
+            checkpoint_replay: true,
+            progress: true,
+        }
+    }
+}
+
+impl TrainConfig {
+    pub fn validate(&self) -> Result<(), SacError> {
+        if self.epochs == 0 {
+            return Err(config_error("train.epochs", 0, "must be positive"));
+        }
+        if self.steps_per_epoch == 0 {
+            return Err(config_error("train.steps_per_epoch", 0, "must be positive"));
+        }
+        if self.eval_every > 0 && self.eval_episodes == 0 {
+            return Err(config_error("train.eval_episodes", 0, "must be positive when evaluating"));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,28 @@
+//! mes-sac: Soft Actor-Critic as in section 3.2 of the MES paper.
+//!
+//! - [`Sac`]: a tanh-squashed Gaussian actor ([`PolicyNet`]: MLP, MELA or
+//!   MoE), twin Q with the min (eq. 7), either a V network with a
+//!   Polyak-averaged target (eqs. 8-9, [`Variant::ValueNet`]) or twin target Q
+//!   ([`Variant::TwinQ`]), automatic temperature (eq. 4) and the smoothness
+//!   loss (eq. 5).
+//! - [`ReplayBuffer`], [`Trainer`] (epochs, warm-up, evaluation, logs,
+//!   checkpoints that resume bit-identically).
+
+mod agent;
+mod checkpoint;
+mod config;
+mod error;
+mod eval;
+mod log;
+mod policy;
+mod replay;
+mod trainer;
+
+pub use agent::{Sac, UpdateStats};
+pub use config::{ActorKind, SacConfig, TrainConfig, Variant};
+pub use error::SacError;
+pub use eval::{evaluate_policy, load_actor, resolve_checkpoint, scale_action};
+pub use log::{EpochLog, EpochRow};
+pub use policy::{PolicyNet, PolicyWorkspace, Sample, forward_one, sample};
+pub use replay::{Batch, ReplayBuffer};
+pub use trainer::{RewardHook, Trainer, mean_std};

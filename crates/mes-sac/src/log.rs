@@ -1,0 +1,111 @@
+//! Per-epoch training logs: `log.csv` and the same rows as `log.jsonl`.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::SacError;
+
+/// One epoch's figures. `None` where nothing was measured this epoch.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EpochRow {
+    pub epoch: usize,
+    pub env_steps: u64,
+    pub wall_s: f64,
+    pub eval_return_mean: Option<f64>,
+    pub eval_return_std: Option<f64>,
+    pub train_return_mean: Option<f64>,
+    pub q_loss: Option<f64>,
+    pub v_loss: Option<f64>,
+    pub pi_loss: Option<f64>,
+    pub alpha: f64,
+    pub entropy: Option<f64>,
+    pub updates_per_s: f64,
+    /// Mean per step of each named reward term, in the env's order.
+    pub terms: Vec<(String, f64)>,
+}
+
+pub(crate) const FIXED_COLUMNS: [&str; 12] = [
+    "epoch",
+    "env_steps",
+    "wall_s",
+    "eval_return_mean",
+    "eval_return_std",
+    "train_return_mean",
+    "q_loss",
+    "v_loss",
+    "pi_loss",
+    "alpha",
+    "entropy",
+    "updates_per_s",
+];
+
+impl EpochRow {
+    fn values(&self) -> Vec<Option<f64>> {
+        let mut v = vec![
+            Some(self.epoch as f64),
+            Some(self.env_steps as f64),
+            Some(self.wall_s),
+            self.eval_return_mean,
+            self.eval_return_std,
+            self.train_return_mean,
+            self.q_loss,
+            self.v_loss,
+            self.pi_loss,
+            Some(self.alpha),
+            self.entropy,
+            Some(self.updates_per_s),
+        ];
+        v.extend(self.terms.iter().map(|(_, x)| Some(*x)));
+        v
+    }
+
+    fn header(&self) -> Vec<String> {
+        FIXED_COLUMNS
+            .iter()
+            .map(|s| s.to_string())
+            .chain(self.terms.iter().map(|(n, _)| format!("reward_{n}")))
+            .collect()
+    }
+}
+
+/// Appends rows to `OUT/log.csv` and `OUT/log.jsonl` (created with a header
+/// on the first row; a resumed run appends to the same files).
+#[derive(Debug)]
+pub struct EpochLog {
+    csv: PathBuf,
+    jsonl: PathBuf,
+}
+
+impl EpochLog {
+    pub fn new(out: &Path) -> Self {
+        Self { csv: out.join("log.csv"), jsonl: out.join("log.jsonl") }
+    }
+
+    pub fn append(&self, row: &EpochRow) -> Result<(), SacError> {
+        let header = row.header();
+        let values = row.values();
+        let new_file = !self.csv.exists();
+        let mut line = String::new();
+        if new_file {
+            line.push_str(&header.join(","));
+            line.push('\n');
+        }
+        let cells: Vec<String> = values.iter().map(|v| v.map_or(String::new(), |x| format!("{x}"))).collect();
+        line.push_str(&cells.join(","));
+        line.push('\n');
+        append(&self.csv, &line)?;
+        let mut obj = serde_json::Map::new();
+        for (name, v) in header.iter().zip(&values) {
+            let json =
+                v.and_then(serde_json::Number::from_f64).map_or(serde_json::Value::Null, serde_json::Value::Number);
+            obj.insert(name.clone(), json);
+        }
+        append(&self.jsonl, &(serde_json::Value::Object(obj).to_string() + "\n"))
+    }
+}
+
+fn append(path: &Path, text: &str) -> Result<(), SacError> {
+    let io = |source| SacError::Io { path: path.to_path_buf(), source };
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;
+    f.write_all(text.as_bytes()).map_err(io)
+}

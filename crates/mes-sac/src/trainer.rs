@@ -1,0 +1,313 @@
+//! The training loop: epochs of env steps, random warm-up, updates,
+//! deterministic evaluation, logs and checkpoints.
+//!
+//! An epoch ends any episode in progress (as a time-limit truncation, so
+//! values still bootstrap): a checkpoint then needs no simulator state, and
+//! a run resumed from it continues bit-identically.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use indicatif::{ProgressBar, ProgressStyle};
+use mes_env::Env;
+use mes_nn::{Rng, seeded_rng};
+use rand::RngExt;
+
+use crate::eval::{evaluate_policy, scale_action};
+use crate::log::{EpochLog, EpochRow};
+use crate::{ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats};
+
+/// An extra reward term computed from a transition (e.g. a diversity
+/// discriminator), added to the env's reward and logged under its name.
+pub trait RewardHook: Send {
+    fn name(&self) -> &str;
+    fn reward(&mut self, obs: &[f32], action: &[f32], next_obs: &[f32]) -> f64;
+}
+
+/// Counters a checkpoint restores.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub(crate) struct Progress {
+    pub epoch: usize,
+    pub env_steps: u64,
+    pub episodes: u64,
+    pub wall_s: f64,
+    pub term_names: Vec<String>,
+}
+
+/// Trains one SAC agent on one env, writing into an output directory.
+pub struct Trainer {
+    pub(crate) sac: Sac,
+    pub(crate) train: TrainConfig,
+    pub(crate) replay: ReplayBuffer,
+    pub(crate) rng: Rng,
+    pub(crate) progress: Progress,
+    pub(crate) config_toml: String,
+    env: Box<dyn Env>,
+    eval_env: Box<dyn Env>,
+    hook: Option<Box<dyn RewardHook>>,
+    out: PathBuf,
+    log: EpochLog,
+}
+
+impl std::fmt::Debug for Trainer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Trainer").field("out", &self.out).field("progress", &self.progress).finish_non_exhaustive()
+    }
+}
+
+/// What the environment offers, checked against the agent.
+fn dims(env: &dyn Env) -> (usize, usize) {
+    (env.observation_space().dim(), env.action_space().dim())
+}
+
+impl Trainer {
+    /// A fresh run into `out` (created). `config_toml` is the resolved run
+    /// config, stored in checkpoints.
+    pub fn new(
+        sac: SacConfig,
+        train: TrainConfig,
+        env: Box<dyn Env>,
+        eval_env: Box<dyn Env>,
+        out: &Path,
+        config_toml: String,
+    ) -> Result<Self, SacError> {
+        train.validate()?;
+        let (obs_dim, act_dim) = dims(env.as_ref());
+        if dims(eval_env.as_ref()) != (obs_dim, act_dim) {
+            return Err(SacError::Env("the evaluation env's spaces differ from the training env's".into()));
+        }
+        let mut rng = seeded_rng(train.seed);
+        let agent = Sac::new(sac, obs_dim, act_dim, &mut rng)?;
+        std::fs::create_dir_all(out).map_err(|source| SacError::Io { path: out.into(), source })?;
+        // The smoothness loss needs the measured joint positions of every transition.
+        let q_dim = if agent.config.smoothness > 0.0 { act_dim } else { 0 };
+        let replay = ReplayBuffer::new(agent.config.buffer_size, obs_dim, act_dim, q_dim);
+        Ok(Self {
+            sac: agent,
+            train,
+            replay,
+            rng,
+            progress: Progress::default(),
+            config_toml,
+            env,
+            eval_env,
+            hook: None,
+            log: EpochLog::new(out),
+            out: out.to_path_buf(),
+        })
+    }
+
+    /// Continues the run in `out` from its latest checkpoint.
+    pub fn resume(
+        sac: SacConfig,
+        train: TrainConfig,
+        env: Box<dyn Env>,
+        eval_env: Box<dyn Env>,
+        out: &Path,
+        config_toml: String,
+    ) -> Result<Self, SacError> {
+        let mut t = Self::new(sac, train, env, eval_env, out, config_toml)?;
+        crate::checkpoint::restore(&mut t, &out.join("checkpoints"))?;
+        Ok(t)
+    }
+
+    pub fn set_reward_hook(&mut self, hook: Box<dyn RewardHook>) {
+        self.hook = Some(hook);
+    }
+
+    pub fn sac(&self) -> &Sac {
+        &self.sac
+    }
+
+    pub fn epoch(&self) -> usize {
+        self.progress.epoch
+    }
+
+    pub fn out_dir(&self) -> &Path {
+        &self.out
+    }
+
+    /// Runs epochs until `train.epochs` are done; returns the last epoch's row.
+    pub fn run(&mut self) -> Result<Option<EpochRow>, SacError> {
+        let total = self.train.epochs;
+        let bar = if self.train.progress { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
+        bar.set_style(
+            ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg} [{elapsed_precise}]").expect("template"),
+        );
+        bar.set_position(self.progress.epoch as u64);
+        let mut last = None;
+        while self.progress.epoch < total {
+            let row = self.run_epoch()?;
+            if let Some(r) = row.eval_return_mean {
+                bar.set_message(format!("eval return {r:.1}"));
+            }
+            bar.inc(1);
+            let every = self.train.checkpoint_every;
+            if (every > 0 && self.progress.epoch.is_multiple_of(every)) || self.progress.epoch == total {
+                crate::checkpoint::save(self, &self.out.join("checkpoints"))?;
+            }
+            last = Some(row);
+        }
+        bar.finish_and_clear();
+        Ok(last)
+    }
+
+    fn episode_seed(&self) -> u64 {
+        self.train.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(self.progress.episodes)
+    }
+
+    /// One epoch: `steps_per_epoch` env steps with their updates, then evaluation.
+    pub fn run_epoch(&mut self) -> Result<EpochRow, SacError> {
+        let started = Instant::now();
+        let (obs_dim, act_dim) = (self.sac.obs_dim, self.sac.act_dim);
+        let space = self.env.action_space().clone();
+        let mut obs = self.env.reset(Some(self.episode_seed()));
+        check_obs(&obs, obs_dim)?;
+        let (mut action, mut env_action) = (vec![0.0f32; act_dim], vec![0.0f32; act_dim]);
+        let (mut ep_return, mut returns) = (0.0f64, Vec::new());
+        let mut term_sums: Vec<f64> = Vec::new();
+        let mut stats_sum = (UpdateStats::default(), 0u64);
+        let update_start = self.sac.updates;
+        let mut update_time = 0.0;
+        for step in 0..self.train.steps_per_epoch {
+            if self.progress.env_steps < self.sac.config.learning_starts as u64 {
+                action.iter_mut().for_each(|a| *a = self.rng.random_range(-1.0..=1.0));
+            } else {
+                self.sac.act(&obs, false, &mut self.rng, &mut action);
+            }
+            scale_action(&action, space.low(), space.high(), &mut env_action);
+            let st = self.env.step(&env_action);
+            let mut reward = st.reward;
+            if let Some(h) = &mut self.hook {
+                reward += h.reward(&obs, &action, &st.obs);
+            }
+            self.record_terms(&st.info.reward_terms, &mut term_sums);
+            let next_ok = check_obs(&st.obs, obs_dim).is_ok() && reward.is_finite();
+            let terminated = st.terminated || st.info.unstable || !next_ok;
+            if next_ok {
+                let q_dim = self.replay.joint_pos_dim();
+                let q = &st.info.joint_pos_action_units;
+                if q_dim > 0 && q.len() != q_dim {
+                    return Err(SacError::Env(format!(
+                        "sac.smoothness > 0 needs {q_dim} joint positions in info.joint_pos_action_units, got {}",
+                        q.len()
+                    )));
+                }
+                self.replay.push(&obs, &action, reward as f32, &st.obs, terminated, &q[..q_dim]);
+                ep_return += reward;
+            }
+            self.progress.env_steps += 1;
+            if self.progress.env_steps > self.sac.config.learning_starts as u64 {
+                let t = Instant::now();
+                for _ in 0..self.sac.config.updates_per_step {
+                    let batch = self.replay.sample(self.sac.config.batch_size, &mut self.rng);
+                    let s = self.sac.update(&batch, &mut self.rng).map_err(|e| self.with_epoch(e))?;
+                    accumulate(&mut stats_sum, &s);
+                }
+                update_time += t.elapsed().as_secs_f64();
+            }
+            let last_step = step + 1 == self.train.steps_per_epoch;
+            if terminated || st.truncated || last_step {
+                returns.push(ep_return);
+                ep_return = 0.0;
+                self.progress.episodes += 1;
+                if !last_step {
+                    obs = self.env.reset(Some(self.episode_seed()));
+                    check_obs(&obs, obs_dim)?;
+                }
+            } else {
+                obs = st.obs;
+            }
+        }
+        self.progress.epoch += 1;
+        let eval = self.should_eval().then(|| self.evaluate(self.train.eval_episodes));
+        self.progress.wall_s += started.elapsed().as_secs_f64();
+        let n_updates = self.sac.updates - update_start;
+        let (s, n) = stats_sum;
+        let mean = |x: f64| (n > 0).then(|| x / n as f64);
+        let steps = self.train.steps_per_epoch as f64;
+        let row = EpochRow {
+            epoch: self.progress.epoch,
+            env_steps: self.progress.env_steps,
+            wall_s: self.progress.wall_s,
+            eval_return_mean: eval.map(|e| e.0),
+            eval_return_std: eval.map(|e| e.1),
+            train_return_mean: (!returns.is_empty()).then(|| returns.iter().sum::<f64>() / returns.len() as f64),
+            q_loss: mean(s.q_loss),
+            v_loss: mean(s.v_loss).filter(|_| self.sac.v.is_some()),
+            pi_loss: mean(s.pi_loss),
+            alpha: self.sac.alpha(),
+            entropy: mean(s.entropy),
+            updates_per_s: if update_time > 0.0 { n_updates as f64 / update_time } else { 0.0 },
+            terms: self.progress.term_names.iter().cloned().zip(term_sums.iter().map(|t| t / steps)).collect(),
+        };
+        self.log.append(&row)?;
+        Ok(row)
+    }
+
+    fn record_terms(&mut self, terms: &[(std::sync::Arc<str>, f64)], sums: &mut Vec<f64>) {
+        if self.progress.term_names.is_empty() && !terms.is_empty() {
+            self.progress.term_names = terms.iter().map(|(n, _)| n.to_string()).collect();
+        }
+        if sums.len() < self.progress.term_names.len() {
+            sums.resize(self.progress.term_names.len(), 0.0);
+        }
+        for ((_, v), s) in terms.iter().zip(sums.iter_mut()) {
+            *s += v;
+        }
+    }
+
+    fn should_eval(&self) -> bool {
+        let every = self.train.eval_every;
+        every > 0 && (self.progress.epoch.is_multiple_of(every) || self.progress.epoch == self.train.epochs)
+    }
+
+    /// Mean and standard deviation of the deterministic policy's return
+    /// over `episodes` episodes with fixed seeds.
+    pub fn evaluate(&mut self, episodes: usize) -> (f64, f64) {
+        let seeds: Vec<u64> = (0..episodes as u64).map(|i| self.train.seed + 1_000_000 + i).collect();
+        mean_std(&evaluate_policy(&self.sac.actor, self.eval_env.as_mut(), &seeds, 100_000))
+    }
+
+    fn with_epoch(&self, e: SacError) -> SacError {
+        match e {
+            SacError::NonFinite { what, update, value, .. } => {
+                SacError::NonFinite { what, epoch: self.progress.epoch + 1, update, value }
+            }
+            SacError::Nn(mes_nn::NnError::NonFinite { name }) => SacError::NonFinite {
+                what: format!("gradient ({name})"),
+                epoch: self.progress.epoch + 1,
+                update: self.sac.updates,
+                value: "NaN or inf".into(),
+            },
+            other => other,
+        }
+    }
+}
+
+fn check_obs(obs: &[f32], dim: usize) -> Result<(), SacError> {
+    if obs.len() != dim {
+        return Err(SacError::Env(format!("observation of width {} instead of {dim}", obs.len())));
+    }
+    if let Some(i) = obs.iter().position(|v| !v.is_finite()) {
+        return Err(SacError::Env(format!("non-finite observation column {i}: {}", obs[i])));
+    }
+    Ok(())
+}
+
+fn accumulate((sum, n): &mut (UpdateStats, u64), s: &UpdateStats) {
+    sum.q_loss += s.q_loss;
+    sum.v_loss += s.v_loss;
+    sum.pi_loss += s.pi_loss;
+    sum.entropy += s.entropy;
+    sum.smooth_loss += s.smooth_loss;
+    *n += 1;
+}
+
+/// Mean and population standard deviation (as numpy's default).
+pub fn mean_std(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len().max(1) as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}

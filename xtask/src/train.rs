@@ -1,0 +1,116 @@
+//! `cargo xtask train` and `cargo xtask eval`.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use mes_sac::{Trainer, evaluate_policy, load_actor, mean_std};
+
+use crate::run_config::RunConfig;
+
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// The run config (e.g. configs/pendulum.toml).
+    #[arg(long, required_unless_present = "resume")]
+    config: Option<PathBuf>,
+    /// Overrides `train.seed`.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Output directory (default: runs/<config name>-s<seed>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overrides `train.epochs`.
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Continue the run in this directory from its latest checkpoint.
+    #[arg(long, conflicts_with_all = ["config", "seed", "out"])]
+    resume: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+pub fn train(args: &TrainArgs) -> Result<()> {
+    let (config, out, resume) = match &args.resume {
+        Some(dir) => {
+            let path = dir.join("config.toml");
+            let mut config = RunConfig::load(&path)?;
+            if let Some(e) = args.epochs {
+                config.train.epochs = e;
+            }
+            (config, dir.clone(), true)
+        }
+        None => {
+            let path = args.config.as_ref().expect("clap requires --config");
+            let mut config = RunConfig::load(path)?;
+            if let Some(s) = args.seed {
+                config.train.seed = s;
+            }
+            if let Some(e) = args.epochs {
+                config.train.epochs = e;
+            }
+            config.validate().with_context(|| format!("{} with the command-line overrides", path.display()))?;
+            let stem = path.file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());
+            let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/{stem}-s{}", config.train.seed)));
+            if out.join("checkpoints/latest").exists() {
+                bail!("{} already holds a run; continue it with --resume {0} or choose another --out", out.display());
+            }
+            (config, out, false)
+        }
+    };
+    if args.quiet {
+        let mut c = config.clone();
+        c.train.progress = false;
+        return run(c, &out, resume);
+    }
+    run(config, &out, resume)
+}
+
+fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
+    let toml = config.to_toml();
+    let (env, eval_env) = (config.make_env()?, config.make_env()?);
+    let mut trainer = if resume {
+        Trainer::resume(config.sac.clone(), config.train.clone(), env, eval_env, out, toml.clone())
+            .with_context(|| format!("resuming {}", out.display()))?
+    } else {
+        let t = Trainer::new(config.sac.clone(), config.train.clone(), env, eval_env, out, toml.clone())?;
+        std::fs::write(out.join("config.toml"), &toml).with_context(|| format!("writing {}", out.display()))?;
+        t
+    };
+    let last = trainer.run()?;
+    let summary = serde_json::json!({
+        "out": out.display().to_string(),
+        "epochs": trainer.epoch(),
+        "env_steps": last.as_ref().map(|r| r.env_steps),
+        "wall_s": last.as_ref().map(|r| r.wall_s),
+        "eval_return_mean": last.as_ref().and_then(|r| r.eval_return_mean),
+        "eval_return_std": last.as_ref().and_then(|r| r.eval_return_std),
+    });
+    println!("{summary}");
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// A run directory or one of its checkpoint directories.
+    #[arg(long)]
+    checkpoint: PathBuf,
+    #[arg(long, default_value_t = 10)]
+    episodes: usize,
+    /// Seed of the first episode; episode i uses seed + i.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+pub fn eval(args: &EvalArgs) -> Result<()> {
+    let (actor, ck) = load_actor(&args.checkpoint)?;
+    let config = RunConfig::load(&ck.join("config.toml"))?;
+    let mut env = config.make_env()?;
+    let seeds: Vec<u64> = (0..args.episodes as u64).map(|i| args.seed + i).collect();
+    let returns = evaluate_policy(&actor, env.as_mut(), &seeds, 100_000);
+    let (mean, std) = mean_std(&returns);
+    println!(
+        "{}",
+        serde_json::json!({"return_mean": mean, "return_std": std, "episodes": args.episodes, "checkpoint": ck.display().to_string()})
+    );
+    Ok(())
+}
