@@ -130,13 +130,7 @@ impl<T: Scalar> Adam<T> {
         let (b1, b2, eps, clip) = (T::from_f64(c.beta1), T::from_f64(c.beta2), T::from_f64(c.eps), T::from_f64(clip));
         for (i, p) in params.into_iter().enumerate() {
             let (m, v) = (self.state.m[i].data_mut(), self.state.v[i].data_mut());
-            let moments = m.iter_mut().zip(v.iter_mut());
-            for ((pj, &gj), (mj, vj)) in p.data_mut().iter_mut().zip(grads[i].data()).zip(moments) {
-                let g = gj * clip;
-                *mj = b1 * *mj + (T::ONE - b1) * g;
-                *vj = b2 * *vj + (T::ONE - b2) * g * g;
-                *pj -= step_size * *mj / (vj.sqrt() / bias2_sqrt + eps);
-            }
+            T::adam_update(p.data_mut(), grads[i].data(), m, v, [clip, b1, b2, step_size, bias2_sqrt, eps]);
         }
         Ok(norm)
     }

@@ -178,6 +178,18 @@ impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
         self.needs_grad[v.0]
     }
 
+    /// The gradient accumulator of `v` and whether it is new. A new one holds
+    /// stale values: the caller must overwrite all of it (a product with
+    /// `accumulate = !new`), which saves zeroing large gradients.
+    pub(crate) fn slot_or_fresh(&mut self, v: Var) -> (&mut Tensor<T>, bool) {
+        let (rows, cols) = self.values[v.0].shape();
+        let fresh = self.grads[v.0].is_none();
+        if fresh {
+            self.grads[v.0] = Some(self.pool.overwritten(rows, cols));
+        }
+        (self.grads[v.0].as_mut().expect("set above"), fresh)
+    }
+
     /// The gradient accumulator of `v` (zeros the first time), to add into.
     /// Input values stay readable meanwhile through [`Backprop::value`], whose
     /// borrow is of the tape, not of `self`.
@@ -185,5 +197,42 @@ impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
         let (rows, cols) = self.values[v.0].shape();
         let pool = &mut *self.pool;
         self.grads[v.0].get_or_insert_with(|| pool.zeros(rows, cols))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{seeded_rng, uniform};
+
+    /// Buffers recycled from earlier passes hold stale values; results must
+    /// not depend on them (poison the pool with NaN and compare).
+    #[test]
+    fn stale_pool_buffers_never_leak_into_results() {
+        let a: Tensor<f32> = uniform(8, 5, -1.0, 1.0, &mut seeded_rng(1));
+        let w: Tensor<f32> = uniform(5, 7, -1.0, 1.0, &mut seeded_rng(2));
+        let b: Tensor<f32> = uniform(1, 7, -1.0, 1.0, &mut seeded_rng(3));
+        let w2: Tensor<f32> = uniform(7, 7, -1.0, 1.0, &mut seeded_rng(4));
+        let run = |pool: TensorPool<f32>| {
+            let mut g = Graph::with_pool(pool);
+            let (av, wv, bv) = (g.param(&a), g.param(&w), g.param(&b));
+            let z = g.linear(av, wv, bv);
+            let h = g.tanh(z);
+            let w2v = g.param(&w2);
+            let m = g.matmul(h, w2v);
+            let y = g.mix(h, &[m, m, m, m, m, m, m]);
+            let sq = g.square(y);
+            let loss = g.mean(sq);
+            g.backward(loss).unwrap();
+            (g.value(loss).clone(), g.take_grads(&[av, wv, bv]))
+        };
+        let mut poisoned = TensorPool::new();
+        for n in [1, 5, 7, 35, 40, 56, 64, 100] {
+            poisoned.recycle(Tensor::full(1, n, f32::NAN));
+        }
+        let clean = run(TensorPool::new());
+        let dirty = run(poisoned);
+        assert_eq!(clean, dirty);
+        assert!(clean.1.iter().all(Tensor::is_finite));
     }
 }

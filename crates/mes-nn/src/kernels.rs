@@ -68,6 +68,29 @@ pub(crate) fn axpy(y: &mut [f32], x: &[f32], scale: f32) {
     }
 }
 
+/// The element-wise Adam update with constants `[clip, beta1, beta2,
+/// step size, sqrt(1 - beta2^t), eps]`. Slices are re-cut to one length up
+/// front so the loop has no bounds checks and vectorises.
+#[inline(always)]
+pub(crate) fn adam_update<T: crate::Scalar>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], c: [T; 6]) {
+    let [clip, b1, b2, step, bias2_sqrt, eps] = c;
+    let n = p.len();
+    let (g, m, v) = (&g[..n], &mut m[..n], &mut v[..n]);
+    let (c1, c2) = (T::ONE - b1, T::ONE - b2);
+    for j in 0..n {
+        let gj = g[j] * clip;
+        m[j] = b1 * m[j] + c1 * gj;
+        v[j] = b2 * v[j] + c2 * gj * gj;
+        p[j] -= step * m[j] / (v[j].sqrt() / bias2_sqrt + eps);
+    }
+}
+
+/// [`adam_update`] for f32, compiled for AVX-512 and AVX2 too.
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+pub(crate) fn adam_update_f32(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: [f32; 6]) {
+    adam_update(p, g, m, v, c);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -38,11 +38,22 @@ pub trait Scalar:
     fn is_finite(self) -> bool;
     fn max(self, other: Self) -> Self;
     fn min(self, other: Self) -> Self;
+
+    /// The element-wise Adam update (`crate::Adam`); f32 overrides it with
+    /// a kernel compiled for the CPU's widest vectors.
+    #[doc(hidden)]
+    fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6]) {
+        crate::kernels::adam_update(p, g, m, v, c);
+    }
 }
 
 macro_rules! impl_scalar {
-    ($t:ty, $name:literal) => {
+    ($t:ty, $name:literal, $adam:path) => {
         impl Scalar for $t {
+            #[inline]
+            fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6]) {
+                $adam(p, g, m, v, c);
+            }
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
             const NAME: &'static str = $name;
@@ -94,5 +105,5 @@ macro_rules! impl_scalar {
     };
 }
 
-impl_scalar!(f32, "f32");
-impl_scalar!(f64, "f64");
+impl_scalar!(f32, "f32", crate::kernels::adam_update_f32);
+impl_scalar!(f64, "f64", crate::kernels::adam_update);

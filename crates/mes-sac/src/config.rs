@@ -156,6 +156,8 @@ pub struct TrainConfig {
     pub checkpoint_replay: bool,
     /// Draw a progress bar on the terminal.
     pub progress: bool,
+    /// Threads for large matrix products (see `mes_nn::set_threads`).
+    pub threads: usize,
 }
 
 impl Default for TrainConfig {
@@ -169,6 +171,7 @@ impl Default for TrainConfig {
             checkpoint_every: 1,
             checkpoint_replay: true,
             progress: true,
+            threads: 1,
         }
     }
 }
@@ -180,6 +183,9 @@ impl TrainConfig {
         }
         if self.steps_per_epoch == 0 {
             return Err(config_error("train.steps_per_epoch", 0, "must be positive"));
+        }
+        if self.threads == 0 {
+            return Err(config_error("train.threads", 0, "must be at least 1"));
         }
         if self.eval_every > 0 && self.eval_episodes == 0 {
             return Err(config_error("train.eval_episodes", 0, "must be positive when evaluating"));

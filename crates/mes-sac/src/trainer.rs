@@ -72,6 +72,7 @@ impl Trainer {
         config_toml: String,
     ) -> Result<Self, SacError> {
         train.validate()?;
+        mes_nn::set_threads(train.threads);
         let (obs_dim, act_dim) = dims(env.as_ref());
         if dims(eval_env.as_ref()) != (obs_dim, act_dim) {
             return Err(SacError::Env("the evaluation env's spaces differ from the training env's".into()));

@@ -56,9 +56,11 @@ pub(super) fn backward_linear<T: Scalar>(x: Var, w: Var, b: Var, g: &Tensor<T>, 
 pub(super) fn backward<T: Scalar>(a: Var, b: Var, g: &Tensor<T>, bp: &mut Backprop<'_, '_, T>) {
     let (av, bv) = (bp.value(a), bp.value(b));
     if bp.wants(a) {
-        matmul(bp.slot(a), Operand::Plain(g), Operand::Transposed(bv), true);
+        let (slot, fresh) = bp.slot_or_fresh(a);
+        matmul(slot, Operand::Plain(g), Operand::Transposed(bv), !fresh);
     }
     if bp.wants(b) {
-        matmul(bp.slot(b), Operand::Transposed(av), Operand::Plain(g), true);
+        let (slot, fresh) = bp.slot_or_fresh(b);
+        matmul(slot, Operand::Transposed(av), Operand::Plain(g), !fresh);
     }
 }
