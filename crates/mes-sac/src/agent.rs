@@ -5,6 +5,7 @@ use mes_nn::{
 };
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::losses::{PolicyInputs, critic_loss, policy_loss, twin_q, value_loss};
 use crate::policy::{PolicyNet, PolicyWorkspace, forward_one, sample};
 use crate::replay::Batch;
 use crate::{SacConfig, SacError, Variant};
@@ -150,11 +151,6 @@ impl Sac {
         }
     }
 
-    /// `Q1(s, a), Q2(s, a)` on the tape.
-    fn twin_q(g: &mut Graph<'_, f32>, (q1, q2): (&Mlp, &Mlp), (p1, p2): (&[Var], &[Var]), sa: Var) -> (Var, Var) {
-        (q1.forward(g, p1, sa), q2.forward(g, p2, sa))
-    }
-
     /// One gradient update of every network on `batch` (section 3.2).
     pub fn update(&mut self, batch: &Batch, rng: &mut Rng) -> Result<UpdateStats, SacError> {
         let b = batch.obs.rows();
@@ -217,16 +213,7 @@ impl Sac {
             let mut g = Graph::with_pool(std::mem::take(&mut self.pool));
             let (p1, p2) = (g.params(self.q1.params()), g.params(self.q2.params()));
             let (s, a, yv) = (g.constant(&batch.obs), g.constant(&batch.act), g.constant(y));
-            let sa = g.concat(&[s, a]);
-            let (q1, q2) = Self::twin_q(&mut g, (&self.q1, &self.q2), (&p1, &p2), sa);
-            let half_mse = |g: &mut Graph<'_, f32>, q: Var| {
-                let d = g.sub(q, yv);
-                let sq = g.square(d);
-                let m = g.mean(sq);
-                g.scale(m, 0.5)
-            };
-            let (l1, l2) = (half_mse(&mut g, q1), half_mse(&mut g, q2));
-            let loss = g.add(l1, l2);
+            let loss = critic_loss(&mut g, (&self.q1, &self.q2), (&p1, &p2), s, a, yv);
             g.backward(loss)?;
             let all: Vec<Var> = p1.iter().chain(&p2).copied().collect();
             let out = (f64::from(g.value(loss).item()), g.take_grads(&all));
@@ -246,11 +233,7 @@ impl Sac {
         let mut g = Graph::with_pool(std::mem::take(&mut self.pool));
         let p = g.params(v.params());
         let (x, t) = (g.constant(obs), g.constant(target));
-        let out = v.forward(&mut g, &p, x);
-        let d = g.sub(out, t);
-        let sq = g.square(d);
-        let m = g.mean(sq);
-        let loss_var = g.scale(m, 0.5);
+        let loss_var = value_loss(&mut g, v, &p, x, t);
         g.backward(loss_var)?;
         let loss = f64::from(g.value(loss_var).item());
         let grads = g.take_grads(&p);
@@ -270,37 +253,23 @@ impl Sac {
         stats: &mut UpdateStats,
         update: u64,
     ) -> Result<(f64, Tensor), SacError> {
-        let lambda = self.config.smoothness as f32;
         let bounds = self.log_std_bounds();
         let mut g = Graph::with_pool(std::mem::take(&mut self.pool));
         let pa = g.params(self.actor.params());
         let x = g.constant(&batch.obs);
-        let s = sample(&mut g, &self.actor, &pa, x, eps, bounds);
-        let sa = g.concat(&[x, s.action]);
         let (p1, p2) = (g.constants(self.q1.params()), g.constants(self.q2.params()));
-        let (q1, q2) = Self::twin_q(&mut g, (&self.q1, &self.q2), (&p1, &p2), sa);
-        let q = g.minimum(q1, q2);
-        let ent = g.scale(s.log_prob, alpha);
-        let per_sample = g.sub(ent, q);
-        let mut loss = g.mean(per_sample);
-        let smooth_width = batch.joint_pos.cols();
-        if lambda > 0.0 && smooth_width == self.act_dim {
-            let qpos = g.constant(&batch.joint_pos);
-            let diff = g.sub(s.mean_action, qpos);
-            let sq = g.square(diff);
-            let ss = g.sum_rows(sq);
-            let ss = g.add_scalar(ss, 1e-8);
-            let norm = g.sqrt(ss);
-            let smooth = g.mean(norm);
-            stats.smooth_loss = f64::from(g.value(smooth).item());
-            let weighted = g.scale(smooth, lambda);
-            loss = g.add(loss, weighted);
+        let joint_pos = (batch.joint_pos.cols() == self.act_dim).then(|| g.constant(&batch.joint_pos));
+        let inputs =
+            PolicyInputs { eps, alpha, smoothness: self.config.smoothness as f32, joint_pos, log_std_bounds: bounds };
+        let pl = policy_loss(&mut g, (&self.actor, &pa), (&self.q1, &self.q2), (&p1, &p2), x, inputs);
+        g.backward(pl.loss)?;
+        let pi_loss = finite("pi_loss", f64::from(g.value(pl.loss).item()), update)?;
+        if let Some(sm) = pl.smooth {
+            stats.smooth_loss = f64::from(g.value(sm).item());
         }
-        g.backward(loss)?;
-        let pi_loss = finite("pi_loss", f64::from(g.value(loss).item()), update)?;
-        let logp = g.value(s.log_prob);
+        let logp = g.value(pl.log_prob);
         stats.entropy = -logp.data().iter().map(|&v| f64::from(v)).sum::<f64>() / logp.len() as f64;
-        let soft_v = g.value(per_sample).map(|v| -v);
+        let soft_v = g.value(pl.per_sample).map(|v| -v);
         let grads = g.take_grads(&pa);
         self.pool = g.into_pool();
         self.actor_opt.step(self.actor.params_mut(), &grads)?;
@@ -335,7 +304,7 @@ fn soft_q_of(
     let s = sample(&mut g, actor, &pa, x, eps, bounds);
     let sa = g.concat(&[x, s.action]);
     let (p1, p2) = (g.constants(t1.params()), g.constants(t2.params()));
-    let (q1, q2) = Sac::twin_q(&mut g, (t1, t2), (&p1, &p2), sa);
+    let (q1, q2) = twin_q(&mut g, (t1, t2), (&p1, &p2), sa);
     let q = g.minimum(q1, q2);
     let ent = g.scale(s.log_prob, alpha);
     let soft = g.sub(q, ent);

@@ -14,6 +14,7 @@ mod config;
 mod error;
 mod eval;
 mod log;
+mod losses;
 mod policy;
 mod replay;
 mod trainer;
@@ -23,6 +24,10 @@ pub use config::{ActorKind, SacConfig, TrainConfig, Variant};
 pub use error::SacError;
 pub use eval::{evaluate_policy, load_actor, resolve_checkpoint, scale_action};
 pub use log::{EpochLog, EpochRow};
+pub use losses::{PolicyInputs, PolicyLoss, critic_loss, policy_loss, twin_q, value_loss};
 pub use policy::{PolicyNet, PolicyWorkspace, Sample, forward_one, sample};
 pub use replay::{Batch, ReplayBuffer};
 pub use trainer::{RewardHook, Trainer, mean_std};
+
+#[cfg(test)]
+mod tests;

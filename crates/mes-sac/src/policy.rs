@@ -9,14 +9,11 @@ use std::path::Path;
 
 use mes_nn::{
     Activation, Graph, MelaNet, MelaWorkspace, Mlp, MlpConfig, MlpWorkspace, Module, MoeNet, MoeWorkspace,
-    MultiExpertConfig, Network, Rng, Tensor, Var,
+    MultiExpertConfig, Network, Rng, Scalar, Tensor, Var,
 };
 
 use crate::config::ActorKind;
 use crate::{SacConfig, SacError};
-
-const LN_2: f32 = std::f32::consts::LN_2;
-const HALF_LN_2PI: f32 = 0.918_938_5;
 
 /// The actor network, one of the three kinds SAC can train.
 #[derive(Clone, Debug, PartialEq)]
@@ -145,15 +142,18 @@ pub struct Sample {
 ///
 /// `log pi(a|s) = sum_j [-eps_j^2 / 2 - log sigma_j - ln(2 pi) / 2] - sum_j log(1 - tanh(u_j)^2)`,
 /// the last term computed stably as `2 (ln 2 - u - softplus(-2u))`.
-pub fn sample(
-    g: &mut Graph<'_, f32>,
-    net: &PolicyNet,
+/// Generic over the element type so the losses can be checked in f64.
+pub fn sample<T: Scalar, N: Network<T> + ?Sized>(
+    g: &mut Graph<'_, T>,
+    net: &N,
     params: &[Var],
     obs: Var,
-    eps: &Tensor,
-    log_std_bounds: (f32, f32),
+    eps: &Tensor<T>,
+    log_std_bounds: (T, T),
 ) -> Sample {
     let d = eps.cols();
+    let half = T::from_f64(0.5);
+    let half_ln_2pi = T::from_f64(0.5 * (2.0 * std::f64::consts::PI).ln());
     let out = net.forward(g, params, obs);
     let mu = g.slice_cols(out, 0, d);
     let raw_log_std = g.slice_cols(out, d, 2 * d);
@@ -161,7 +161,8 @@ pub fn sample(
     let std = g.exp(log_std);
     // The constant part of the Gaussian log-density: it depends on eps only.
     let gauss_const = Tensor::from_fn(eps.rows(), 1, |r, _| {
-        -0.5 * eps.row(r).iter().map(|e| e * e).sum::<f32>() - d as f32 * HALF_LN_2PI
+        let sq = eps.row(r).iter().fold(T::ZERO, |acc, &e| acc + e * e);
+        T::ZERO - half * sq - T::from_f64(d as f64) * half_ln_2pi
     });
     let eps = g.input(eps.clone());
     let noise = g.mul(std, eps);
@@ -170,11 +171,11 @@ pub fn sample(
     let sum_log_std = g.sum_rows(log_std);
     let c = g.input(gauss_const);
     let log_prob_u = g.sub(c, sum_log_std);
-    let minus_2u = g.scale(u, -2.0);
+    let minus_2u = g.scale(u, T::from_f64(-2.0));
     let sp = g.softplus(minus_2u);
     let u_plus_sp = g.add(u, sp);
-    let per_dim = g.scale(u_plus_sp, -2.0);
-    let per_dim = g.add_scalar(per_dim, 2.0 * LN_2);
+    let per_dim = g.scale(u_plus_sp, T::from_f64(-2.0));
+    let per_dim = g.add_scalar(per_dim, T::from_f64(2.0 * std::f64::consts::LN_2));
     let correction = g.sum_rows(per_dim);
     let log_prob = g.sub(log_prob_u, correction);
     let mean_action = g.tanh(mu);

@@ -1,0 +1,4 @@
+//! mes-sac's own tests: loss gradients, exact resumption, learning, errors.
+
+mod losses;
+mod training;
