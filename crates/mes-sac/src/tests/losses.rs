@@ -20,7 +20,10 @@ fn data(rows: usize, cols: usize, seed: u64) -> Tensor<f64> {
 
 /// Compares `loss`'s tape gradient with central differences for every
 /// parameter of the networks in `nets` (the ones `loss` differentiates).
-fn check(name: &str, nets: &mut [Mlp<f64>], loss: &dyn Fn(&[Mlp<f64>], bool) -> (f64, Vec<Tensor<f64>>)) {
+/// A loss of some networks: its value and, when asked, its gradients.
+type LossFn<'a> = &'a dyn Fn(&[Mlp<f64>], bool) -> (f64, Vec<Tensor<f64>>);
+
+fn check(name: &str, nets: &mut [Mlp<f64>], loss: LossFn<'_>) {
     let (_, grads) = loss(nets, true);
     let h = 1e-6;
     let mut k = 0;
