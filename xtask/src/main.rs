@@ -2,6 +2,7 @@
 //! always builds this in release mode.
 
 mod bench;
+mod plot;
 mod run_config;
 mod train;
 
@@ -23,6 +24,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained policy deterministically; prints one JSON line.
     Eval(train::EvalArgs),
+    /// Plot learning curves of runs named `<name>-s<seed>` (SVG and CSV).
+    Plot(plot::PlotArgs),
 }
 
 fn main() -> Result<()> {
@@ -30,5 +33,6 @@ fn main() -> Result<()> {
         Command::Bench(args) => bench::run(&args),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
+        Command::Plot(args) => plot::run(&args),
     }
 }

@@ -92,7 +92,7 @@ mod tests {
     #[test]
     fn shipped_configs_parse() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
-        for name in ["pendulum.toml", "pendulum-twinq.toml"] {
+        for name in ["pendulum.toml", "pendulum-twinq.toml", "pendulum-mela.toml", "pendulum-moe.toml"] {
             RunConfig::load(&dir.join(name)).unwrap();
         }
     }

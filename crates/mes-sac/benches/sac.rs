@@ -1,1 +1,39 @@
-fn main() {}
+//! Criterion bench of one SAC gradient update: observation 48, action 12,
+//! 256x256 networks, batch 256 (the quadruped's sizes). Ids fixed so
+//! results compare over time: `v_t1`, `v_t2` (paper variant, 1 and 2
+//! threads), `twinq_t1`, `twinq_t2` (V-less variant).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use mes_nn::{Tensor, seeded_rng, set_threads, uniform};
+use mes_sac::{Batch, Sac, SacConfig, Variant};
+
+fn batch() -> Batch {
+    let mut rng = seeded_rng(1);
+    Batch {
+        obs: uniform(256, 48, -1.0, 1.0, &mut rng),
+        act: uniform(256, 12, -1.0, 1.0, &mut rng),
+        reward: uniform(256, 1, -1.0, 1.0, &mut rng),
+        next_obs: uniform(256, 48, -1.0, 1.0, &mut rng),
+        done: Tensor::zeros(256, 1),
+        joint_pos: Tensor::zeros(256, 0),
+    }
+}
+
+fn sac_update(c: &mut Criterion) {
+    let batch = batch();
+    let mut group = c.benchmark_group("sac_update");
+    for (name, variant) in [("v", Variant::ValueNet), ("twinq", Variant::TwinQ)] {
+        for threads in [1, 2] {
+            set_threads(threads);
+            let config = SacConfig { variant, ..SacConfig::default() };
+            let mut rng = seeded_rng(0);
+            let mut sac = Sac::new(config, 48, 12, &mut rng).unwrap();
+            group.bench_function(format!("{name}_t{threads}"), |b| b.iter(|| sac.update(&batch, &mut rng).unwrap()));
+        }
+    }
+    set_threads(1);
+    group.finish();
+}
+
+criterion_group!(benches, sac_update);
+criterion_main!(benches);

@@ -27,7 +27,7 @@ pub use log::{EpochLog, EpochRow};
 pub use losses::{PolicyInputs, PolicyLoss, critic_loss, policy_loss, twin_q, value_loss};
 pub use policy::{PolicyNet, PolicyWorkspace, Sample, forward_one, sample};
 pub use replay::{Batch, ReplayBuffer};
-pub use trainer::{RewardHook, Trainer, mean_std};
+pub use trainer::{RewardHook, Trainer, eval_seed, mean_std};
 
 #[cfg(test)]
 mod tests;

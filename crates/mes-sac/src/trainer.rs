@@ -266,7 +266,7 @@ impl Trainer {
     /// Mean and standard deviation of the deterministic policy's return
     /// over `episodes` episodes with fixed seeds.
     pub fn evaluate(&mut self, episodes: usize) -> (f64, f64) {
-        let seeds: Vec<u64> = (0..episodes as u64).map(|i| self.train.seed + 1_000_000 + i).collect();
+        let seeds: Vec<u64> = (0..episodes as u64).map(|i| eval_seed(self.train.seed, i)).collect();
         mean_std(&evaluate_policy(&self.sac.actor, self.eval_env.as_mut(), &seeds, 100_000))
     }
 
@@ -284,6 +284,13 @@ impl Trainer {
             other => other,
         }
     }
+}
+
+/// The reset seed of evaluation episode `i` of a run seeded `seed`: the
+/// same episodes at every evaluation of a run, and different episodes for
+/// different run seeds (so averaging over seeds averages over more starts).
+pub fn eval_seed(seed: u64, i: u64) -> u64 {
+    (seed + 1).wrapping_mul(0xD1B5_4A32_D192_ED03).wrapping_add(i)
 }
 
 fn check_obs(obs: &[f32], dim: usize) -> Result<(), SacError> {
