@@ -69,4 +69,25 @@ pub(crate) fn matmul<T: Scalar>(dst: &mut Tensor<T>, a: Operand<'_, T>, b: Opera
     let dst = MatMut::from_row_major_slice_mut(dst.data_mut(), m, n);
     let accum = if accumulate { Accum::Add } else { Accum::Replace };
     faer::linalg::matmul::matmul(dst, accum, a, b, T::ONE, par_for(m * n * k));
+    clear_upper_vector_state();
+}
+
+/// faer's AVX-512 kernels return with the upper halves of the vector
+/// registers dirty. Code compiled for baseline x86-64 (legacy SSE, i.e.
+/// every element-wise op here) then pays a state-transition penalty on each
+/// instruction: a 256x4 softmax took 650 us instead of 14 us after a
+/// product. One `vzeroupper` after each product removes it.
+#[inline]
+fn clear_upper_vector_state() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU supports AVX, checked just above.
+        unsafe { zero_upper() }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+unsafe fn zero_upper() {
+    std::arch::x86_64::_mm256_zeroupper();
 }
