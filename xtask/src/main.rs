@@ -4,6 +4,7 @@
 mod bench;
 mod plot;
 mod run_config;
+mod study;
 mod train;
 
 use anyhow::Result;
@@ -26,6 +27,8 @@ enum Command {
     Eval(train::EvalArgs),
     /// Plot learning curves of runs named `<name>-s<seed>` (SVG and CSV).
     Plot(plot::PlotArgs),
+    /// Train configs x seeds (resuming unfinished runs), then plot and summarise.
+    Study(study::StudyArgs),
 }
 
 fn main() -> Result<()> {
@@ -34,5 +37,6 @@ fn main() -> Result<()> {
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
         Command::Plot(args) => plot::run(&args),
+        Command::Study(args) => study::run(&args),
     }
 }

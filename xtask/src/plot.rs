@@ -15,16 +15,16 @@ use plotters::prelude::*;
 pub struct PlotArgs {
     /// Directory holding run directories named `<name>-s<seed>`.
     #[arg(long)]
-    runs: PathBuf,
+    pub runs: PathBuf,
     /// Output path without extension (writes .svg and .csv).
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Only groups whose name contains this.
     #[arg(long)]
-    filter: Option<String>,
+    pub filter: Option<String>,
     /// Plot title.
     #[arg(long, default_value = "evaluation return")]
-    title: String,
+    pub title: String,
 }
 
 /// Per group: env steps -> evaluation returns of each seed.
@@ -43,7 +43,9 @@ fn read_curves(runs: &Path, filter: Option<&str>) -> Result<Curves> {
         let text = std::fs::read_to_string(&log).with_context(|| format!("reading {}", log.display()))?;
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-        let col = |name: &str| header.iter().position(|h| *h == name).with_context(|| format!("{}: no column {name}", log.display()));
+        let col = |name: &str| {
+            header.iter().position(|h| *h == name).with_context(|| format!("{}: no column {name}", log.display()))
+        };
         let (steps, ret) = (col("env_steps")?, col("eval_return_mean")?);
         for line in lines {
             let cells: Vec<&str> = line.split(',').collect();
@@ -107,7 +109,12 @@ fn draw(curves: &Curves, path: &Path, title: &str) -> Result<()> {
             chart.draw_series(LineSeries::new(stat(&|r| r.iter().copied().fold(f64::NEG_INFINITY, f64::max)), thin))?;
         }
     }
-    chart.configure_series_labels().position(SeriesLabelPosition::LowerRight).background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
     root.present()?;
     Ok(())
 }

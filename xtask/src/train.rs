@@ -65,7 +65,8 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     run(config, &out, resume)
 }
 
-fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
+/// Trains (or resumes) one run into `out` and prints its JSON summary.
+pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
     let toml = config.to_toml();
     let (env, eval_env) = (config.make_env()?, config.make_env()?);
     let mut trainer = if resume {
