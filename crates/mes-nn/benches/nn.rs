@@ -12,48 +12,52 @@ use mes_nn::{
     Network, Tensor, TensorPool, seeded_rng, set_threads, uniform,
 };
 
-fn config(n: usize) -> MultiExpertConfig {
-    MultiExpertConfig {
-        obs_dim: 48,
-        gate: MlpConfig::paper(48, n),
-        gate_inputs: (0..48).collect(),
-        expert: MlpConfig::paper(48, 12),
-        expert_inputs: vec![(0..48).collect(); n],
+/// One group of batch-1 and batch-256 forwards for `n4` and `n8` experts.
+fn multi_expert_group<N>(
+    c: &mut Criterion,
+    name: &str,
+    make: impl Fn(&MultiExpertConfig) -> N,
+    b1: impl for<'a> Fn(&'a N) -> Box<dyn FnMut(&[f32], &mut [f32]) + 'a>,
+    b256: impl Fn(&N, &Tensor, &mut TensorPool) -> Tensor,
+) {
+    set_threads(1);
+    let mut group = c.benchmark_group(name);
+    for n in [4, 8] {
+        let net = make(&MultiExpertConfig::paper(48, n, 12));
+        let x: Tensor = uniform(256, 48, -1.0, 1.0, &mut seeded_rng(1));
+        let mut out = [0.0f32; 12];
+        let mut forward_one = b1(&net);
+        group.bench_function(format!("n{n}_b1"), |b| b.iter(|| forward_one(black_box(x.row(0)), &mut out)));
+        let mut pool = TensorPool::new();
+        group.bench_function(format!("n{n}_b256"), |b| b.iter(|| b256(&net, black_box(&x), &mut pool)));
     }
+    group.finish();
 }
 
 fn mela_forward(c: &mut Criterion) {
-    set_threads(1);
-    let mut group = c.benchmark_group("mela_forward");
-    for n in [4, 8] {
-        let net = MelaNet::<f32>::new(&config(n), &mut seeded_rng(0)).unwrap();
-        let mut ws = MelaWorkspace::new(&net);
-        let x: Tensor = uniform(256, 48, -1.0, 1.0, &mut seeded_rng(1));
-        let mut out = [0.0f32; 12];
-        group.bench_function(format!("n{n}_b1"), |b| {
-            b.iter(|| net.forward_into(black_box(x.row(0)), &mut ws, &mut out))
-        });
-        let mut pool = TensorPool::new();
-        group.bench_function(format!("n{n}_b256"), |b| b.iter(|| net.forward_batch(black_box(&x), &mut pool)));
-    }
-    group.finish();
+    multi_expert_group(
+        c,
+        "mela_forward",
+        |cfg| MelaNet::<f32>::new(cfg, &mut seeded_rng(0)).unwrap(),
+        |net| {
+            let mut ws = MelaWorkspace::new(net);
+            Box::new(move |x, out| net.forward_into(x, &mut ws, out))
+        },
+        |net, x, pool| net.forward_batch(x, pool).0,
+    );
 }
 
 fn moe_forward(c: &mut Criterion) {
-    set_threads(1);
-    let mut group = c.benchmark_group("moe_forward");
-    for n in [4, 8] {
-        let net = MoeNet::<f32>::new(&config(n), &mut seeded_rng(0)).unwrap();
-        let mut ws = MoeWorkspace::new(&net);
-        let x: Tensor = uniform(256, 48, -1.0, 1.0, &mut seeded_rng(1));
-        let mut out = [0.0f32; 12];
-        group.bench_function(format!("n{n}_b1"), |b| {
-            b.iter(|| net.forward_into(black_box(x.row(0)), &mut ws, &mut out))
-        });
-        let mut pool = TensorPool::new();
-        group.bench_function(format!("n{n}_b256"), |b| b.iter(|| net.forward_batch(black_box(&x), &mut pool)));
-    }
-    group.finish();
+    multi_expert_group(
+        c,
+        "moe_forward",
+        |cfg| MoeNet::<f32>::new(cfg, &mut seeded_rng(0)).unwrap(),
+        |net| {
+            let mut ws = MoeWorkspace::new(net);
+            Box::new(move |x, out| net.forward_into(x, &mut ws, out))
+        },
+        |net, x, pool| net.forward_batch(x, pool).0,
+    );
 }
 
 fn mlp_train_step(c: &mut Criterion) {

@@ -41,6 +41,18 @@ pub(crate) fn check_inputs(field: &str, inputs: &[usize], obs_dim: usize, width:
 }
 
 impl MultiExpertConfig {
+    /// The paper's sizes (section 5.1): gate and `experts` experts of
+    /// 256x256 ReLU, all reading the whole `obs_dim`-wide observation.
+    pub fn paper(obs_dim: usize, experts: usize, output: usize) -> Self {
+        Self {
+            obs_dim,
+            gate: MlpConfig::paper(obs_dim, experts),
+            gate_inputs: (0..obs_dim).collect(),
+            expert: MlpConfig::paper(obs_dim, output),
+            expert_inputs: vec![(0..obs_dim).collect(); experts],
+        }
+    }
+
     pub fn num_experts(&self) -> usize {
         self.expert_inputs.len()
     }

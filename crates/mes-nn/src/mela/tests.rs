@@ -13,16 +13,6 @@ fn small_config() -> MultiExpertConfig {
     }
 }
 
-fn paper_config(n: usize) -> MultiExpertConfig {
-    MultiExpertConfig {
-        obs_dim: 48,
-        gate: MlpConfig::paper(48, n),
-        gate_inputs: (0..48).collect(),
-        expert: MlpConfig::paper(48, 12),
-        expert_inputs: vec![(0..48).collect(); n],
-    }
-}
-
 /// The skill-adaptive network of eq. 15 built explicitly for one sample:
 /// experts augmented to the union of inputs, then parameters blended.
 fn explicit_blend(net: &MelaNet<f32>, x: &[f32]) -> Vec<f32> {
@@ -86,7 +76,7 @@ fn equals_explicit_parameter_blending_batch_1_and_64() {
     let net = MelaNet::<f32>::new(&small_config(), &mut seeded_rng(1)).unwrap();
     assert_matches_blend(&net, 1, 10);
     assert_matches_blend(&net, 64, 11);
-    let big = MelaNet::<f32>::new(&paper_config(4), &mut seeded_rng(2)).unwrap();
+    let big = MelaNet::<f32>::new(&MultiExpertConfig::paper(48, 4, 12), &mut seeded_rng(2)).unwrap();
     assert_matches_blend(&big, 1, 12);
     assert_matches_blend(&big, 64, 13);
 }
