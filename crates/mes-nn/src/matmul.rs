@@ -15,8 +15,12 @@ use crate::{Scalar, Tensor};
 static THREADS: AtomicUsize = AtomicUsize::new(1);
 
 /// Products smaller than this many multiply-adds run on one thread: below it
-/// the rayon fork-join costs more than it saves (about 64x64x64).
-pub const PARALLEL_MIN_FLOPS: usize = 1 << 18;
+/// faer's two-thread product is slower than its one-thread one on a 2-core
+/// machine (measured: 256x256x256 takes 265 us on one thread, 408 us on
+/// two; 512x256x256 665 vs 1111 us; 1024x256x256 1466 vs 1169 us), so SAC's
+/// batch-256 products stay sequential and `mes-sac` parallelises over
+/// independent tapes instead.
+pub const PARALLEL_MIN_FLOPS: usize = 1 << 26;
 
 /// Sets how many threads large matrix products may use (1 = sequential, the default).
 pub fn set_threads(threads: usize) {

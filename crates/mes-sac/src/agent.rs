@@ -5,6 +5,8 @@ use mes_nn::{
 };
 use rand_distr::{Distribution, StandardNormal};
 
+mod split;
+
 use crate::losses::{PolicyInputs, critic_loss, policy_loss, twin_q, value_loss};
 use crate::policy::{PolicyNet, PolicyWorkspace, forward_one, sample};
 use crate::replay::Batch;
@@ -40,7 +42,13 @@ pub struct Sac {
     pub(crate) log_alpha: Tensor,
     pub(crate) alpha_opt: Adam,
     pub(crate) updates: u64,
+    /// Above 1: [`Sac::update`] runs independent parts on two threads.
+    /// Read from [`mes_nn::threads`] when the agent is made, so a later
+    /// [`mes_nn::set_threads`] elsewhere does not change a running agent.
+    pub(crate) threads: usize,
     pool: TensorPool,
+    /// Buffers of the tapes that run beside the main one.
+    side: [TensorPool; 2],
     ws: PolicyWorkspace,
     raw: Vec<f32>,
 }
@@ -103,7 +111,9 @@ impl Sac {
             log_alpha,
             alpha_opt,
             updates: 0,
+            threads: mes_nn::threads(),
             pool: TensorPool::new(),
+            side: [TensorPool::new(), TensorPool::new()],
             ws,
             raw,
         })
@@ -123,6 +133,16 @@ impl Sac {
 
     pub fn updates(&self) -> u64 {
         self.updates
+    }
+
+    /// Threads of [`Sac::update`] (1, or 2 and more: two-way task parallelism).
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Sets the threads of [`Sac::update`]; results do not depend on it.
+    pub fn set_threads(&mut self, threads: usize) {
+        self.threads = threads.max(1);
     }
 
     fn target_entropy(&self) -> f64 {
@@ -152,6 +172,11 @@ impl Sac {
     }
 
     /// One gradient update of every network on `batch` (section 3.2).
+    ///
+    /// With [`Sac::threads`] above 1 the independent parts (the twin
+    /// critics, and in the paper variant the policy and the critics) run
+    /// on two threads, cut into separate tapes that repeat the one-thread
+    /// tape's operations exactly: the result is bit-identical.
     pub fn update(&mut self, batch: &Batch, rng: &mut Rng) -> Result<UpdateStats, SacError> {
         let b = batch.obs.rows();
         let alpha = self.alpha() as f32;
@@ -159,36 +184,74 @@ impl Sac {
         let eps_next = normal(b, self.act_dim, rng);
         let mut stats = UpdateStats { alpha: f64::from(alpha), ..UpdateStats::default() };
         let update = self.updates;
-
-        // Bootstrap targets y = r + gamma (1 - done) V'(s'), without gradients.
-        let bounds = self.log_std_bounds();
-        let next_value = match (&self.v, &self.q_targets) {
-            (Some((_, v_target)), _) => value_of(&mut self.pool, v_target, &batch.next_obs),
-            (None, Some(targets)) => {
-                soft_q_of(&mut self.pool, &self.actor, targets, &batch.next_obs, &eps_next, alpha, bounds)
-            }
-            (None, None) => unreachable!("a variant has a V or target Q networks"),
+        let parallel = self.threads > 1;
+        let args = PolicyArgs {
+            eps: &eps,
+            alpha,
+            smoothness: self.config.smoothness as f32,
+            log_std_bounds: self.log_std_bounds(),
+            update,
         };
-        let gamma = self.config.gamma as f32;
-        let y = Tensor::from_fn(b, 1, |r, _| {
-            batch.reward.get(r, 0) + gamma * (1.0 - batch.done.get(r, 0)) * next_value.get(r, 0)
-        });
 
-        // Paper variant: the policy (and V's target) see the critics before
-        // this update, as in SAC with a value network; the twin-Q variant
-        // updates the critics first, as stable-baselines3 does.
-        let mut v_target = None;
         if self.config.variant == Variant::ValueNet {
-            let (pi, soft_v) = self.policy_step(batch, &eps, alpha, &mut stats, update)?;
-            v_target = Some(soft_v);
-            stats.pi_loss = pi;
-        }
-        stats.q_loss = finite("q_loss", self.critic_step(batch, &y)?, update)?;
-        if let Some(target) = v_target {
-            stats.v_loss = finite("v_loss", self.value_step(&batch.obs, &target)?, update)?;
-        }
-        if self.config.variant == Variant::TwinQ {
-            stats.pi_loss = self.policy_step(batch, &eps, alpha, &mut stats, update)?.0;
+            // The policy (and V's target) see the critics before this
+            // update, as in SAC with a value network.
+            let (v, v_target) = self.v.as_mut().expect("value-net variant");
+            let v_opt = self.v_opt.as_mut().expect("value-net variant");
+            let (actor, qs, gamma) = (&self.actor, (&self.q1, &self.q2), self.config.gamma as f32);
+            let [pool_a, pool_b] = &mut self.side;
+            let (policy, critic) = if parallel {
+                let policy = || {
+                    let out = policy_grads(pool_a, actor, qs, batch, args)?;
+                    let v_loss = value_step(pool_a, v, v_opt, &batch.obs, &out.soft_v, update)?;
+                    Ok::<_, SacError>((out, v_loss))
+                };
+                let critic = || {
+                    let y = bootstrap(batch, gamma, &value_of(pool_b, v_target, &batch.next_obs));
+                    critic_grads(pool_b, qs, batch, &y)
+                };
+                rayon::join(policy, critic)
+            } else {
+                let y = bootstrap(batch, gamma, &value_of(&mut self.pool, v_target, &batch.next_obs));
+                let out = policy_grads(&mut self.pool, actor, qs, batch, args);
+                (out.map(|out| (out, 0.0)), critic_grads(&mut self.pool, qs, batch, &y))
+            };
+            let (out, v_loss) = policy?;
+            stats.pi_loss = out.record(&mut stats);
+            self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
+            stats.q_loss = self.critic_apply(critic)?;
+            stats.v_loss = if parallel {
+                v_loss
+            } else {
+                let (v, _) = self.v.as_mut().expect("value-net variant");
+                let v_opt = self.v_opt.as_mut().expect("value-net variant");
+                value_step(&mut self.pool, v, v_opt, &batch.obs, &out.soft_v, update)?
+            };
+        } else {
+            // The twin-Q variant updates the critics first, as stable-baselines3 does.
+            let targets = self.q_targets.as_ref().expect("twin-Q variant");
+            let next_args = PolicyArgs { eps: &eps_next, ..args };
+            let next_value = if parallel {
+                split::soft_q_of(&mut self.pool, &mut self.side, &self.actor, targets, &batch.next_obs, next_args)
+            } else {
+                soft_q_of(&mut self.pool, &self.actor, targets, &batch.next_obs, next_args)
+            };
+            let y = bootstrap(batch, self.config.gamma as f32, &next_value);
+            let qs = (&self.q1, &self.q2);
+            let critic = if parallel {
+                split::critic_grads(&mut self.side, qs, batch, &y)
+            } else {
+                critic_grads(&mut self.pool, qs, batch, &y)
+            };
+            stats.q_loss = self.critic_apply(critic)?;
+            let qs = (&self.q1, &self.q2);
+            let out = if parallel {
+                split::policy_grads(&mut self.pool, &mut self.side, &self.actor, qs, batch, args)?
+            } else {
+                policy_grads(&mut self.pool, &self.actor, qs, batch, args)?
+            };
+            stats.pi_loss = out.record(&mut stats);
+            self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
         }
 
         // Temperature (eq. 4): d/d log(alpha) of -log(alpha) (log pi + H) is -(log pi + H).
@@ -207,74 +270,148 @@ impl Sac {
         Ok(stats)
     }
 
-    /// Twin-Q regression towards `y` (eq. 8); returns the loss.
-    fn critic_step(&mut self, batch: &Batch, y: &Tensor) -> Result<f64, SacError> {
-        let (loss, grads) = {
-            let mut g = Graph::with_pool(std::mem::take(&mut self.pool));
-            let (p1, p2) = (g.params(self.q1.params()), g.params(self.q2.params()));
-            let (s, a, yv) = (g.constant(&batch.obs), g.constant(&batch.act), g.constant(y));
-            let loss = critic_loss(&mut g, (&self.q1, &self.q2), (&p1, &p2), s, a, yv);
-            g.backward(loss)?;
-            let all: Vec<Var> = p1.iter().chain(&p2).copied().collect();
-            let out = (f64::from(g.value(loss).item()), g.take_grads(&all));
-            self.pool = g.into_pool();
-            out
-        };
+    /// Steps both critics with their gradients; returns the loss.
+    fn critic_apply(&mut self, critic: Result<(f64, Vec<Tensor>), SacError>) -> Result<f64, SacError> {
+        let (loss, grads) = critic?;
         finite("q_loss", loss, self.updates)?;
         let params: Vec<&mut Tensor> = self.q1.params_mut().into_iter().chain(self.q2.params_mut()).collect();
         self.q_opt.step(params, &grads)?;
         Ok(loss)
     }
+}
 
-    /// V regression towards `min Q(s, a~pi) - alpha log pi` (eq. 9).
-    fn value_step(&mut self, obs: &Tensor, target: &Tensor) -> Result<f64, SacError> {
-        let (v, _) = self.v.as_mut().expect("value-net variant");
-        let opt = self.v_opt.as_mut().expect("value-net variant");
-        let mut g = Graph::with_pool(std::mem::take(&mut self.pool));
-        let p = g.params(v.params());
-        let (x, t) = (g.constant(obs), g.constant(target));
-        let loss_var = value_loss(&mut g, v, &p, x, t);
-        g.backward(loss_var)?;
-        let loss = f64::from(g.value(loss_var).item());
-        let grads = g.take_grads(&p);
-        self.pool = g.into_pool();
-        finite("v_loss", loss, self.updates)?;
-        opt.step(v.params_mut(), &grads)?;
-        Ok(loss)
-    }
+/// What the policy loss needs besides the networks and the batch.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PolicyArgs<'t> {
+    pub eps: &'t Tensor,
+    pub alpha: f32,
+    pub smoothness: f32,
+    pub log_std_bounds: (f32, f32),
+    /// The update's number, for errors.
+    pub update: u64,
+}
 
-    /// The policy loss of eq. 6 with the smoothness term of eq. 5; returns
-    /// the loss and the soft value `min Q - alpha log pi` of the samples.
-    fn policy_step(
-        &mut self,
-        batch: &Batch,
-        eps: &Tensor,
-        alpha: f32,
-        stats: &mut UpdateStats,
-        update: u64,
-    ) -> Result<(f64, Tensor), SacError> {
-        let bounds = self.log_std_bounds();
-        let mut g = Graph::with_pool(std::mem::take(&mut self.pool));
-        let pa = g.params(self.actor.params());
-        let x = g.constant(&batch.obs);
-        let (p1, p2) = (g.constants(self.q1.params()), g.constants(self.q2.params()));
-        let joint_pos = (batch.joint_pos.cols() == self.act_dim).then(|| g.constant(&batch.joint_pos));
-        let inputs =
-            PolicyInputs { eps, alpha, smoothness: self.config.smoothness as f32, joint_pos, log_std_bounds: bounds };
-        let pl = policy_loss(&mut g, (&self.actor, &pa), (&self.q1, &self.q2), (&p1, &p2), x, inputs);
-        g.backward(pl.loss)?;
-        let pi_loss = finite("pi_loss", f64::from(g.value(pl.loss).item()), update)?;
-        if let Some(sm) = pl.smooth {
-            stats.smooth_loss = f64::from(g.value(sm).item());
+impl<'t> PolicyArgs<'t> {
+    /// The loss inputs, with the joint positions when the batch has them.
+    pub(crate) fn inputs(&self, joint_pos: Option<Var>) -> PolicyInputs<'t, f32> {
+        PolicyInputs {
+            eps: self.eps,
+            alpha: self.alpha,
+            smoothness: self.smoothness,
+            joint_pos,
+            log_std_bounds: self.log_std_bounds,
         }
-        let logp = g.value(pl.log_prob);
-        stats.entropy = -logp.data().iter().map(|&v| f64::from(v)).sum::<f64>() / logp.len() as f64;
-        let soft_v = g.value(pl.per_sample).map(|v| -v);
-        let grads = g.take_grads(&pa);
-        self.pool = g.into_pool();
-        self.actor_opt.step(self.actor.params_mut(), &grads)?;
-        Ok((pi_loss, soft_v))
     }
+}
+
+/// The policy loss of eq. 6 with the smoothness term of eq. 5, evaluated.
+#[derive(Debug)]
+pub(crate) struct PolicyOut {
+    pub loss: f64,
+    /// The soft value `min Q - alpha log pi` of the samples (V's target).
+    pub soft_v: Tensor,
+    /// `-mean log pi(a|s)`.
+    pub entropy: f64,
+    pub smooth: Option<f64>,
+    /// The actor's gradients.
+    pub grads: Vec<Tensor>,
+}
+
+impl PolicyOut {
+    /// Writes the entropy and smoothness into `stats`; returns the loss.
+    fn record(&self, stats: &mut UpdateStats) -> f64 {
+        stats.entropy = self.entropy;
+        if let Some(sm) = self.smooth {
+            stats.smooth_loss = sm;
+        }
+        self.loss
+    }
+}
+
+/// `-mean log pi` of a `B x 1` column.
+pub(crate) fn entropy_of(log_prob: &Tensor) -> f64 {
+    -log_prob.data().iter().map(|&v| f64::from(v)).sum::<f64>() / log_prob.len() as f64
+}
+
+/// The joint positions as a tape input when the batch has them (eq. 5).
+pub(crate) fn joint_pos_of<'a>(g: &mut Graph<'a>, batch: &'a Batch, act_dim: usize) -> Option<Var> {
+    (batch.joint_pos.cols() == act_dim).then(|| g.constant(&batch.joint_pos))
+}
+
+/// `y = r + gamma (1 - done) V'(s')`.
+fn bootstrap(batch: &Batch, gamma: f32, next_value: &Tensor) -> Tensor {
+    Tensor::from_fn(batch.obs.rows(), 1, |r, _| {
+        batch.reward.get(r, 0) + gamma * (1.0 - batch.done.get(r, 0)) * next_value.get(r, 0)
+    })
+}
+
+/// The gradients of twin-Q regression towards `y` (eq. 8) and its loss, on one tape.
+fn critic_grads(
+    pool: &mut TensorPool,
+    (q1, q2): (&Mlp, &Mlp),
+    batch: &Batch,
+    y: &Tensor,
+) -> Result<(f64, Vec<Tensor>), SacError> {
+    let mut g = Graph::with_pool(std::mem::take(pool));
+    let (p1, p2) = (g.params(q1.params()), g.params(q2.params()));
+    let (s, a, yv) = (g.constant(&batch.obs), g.constant(&batch.act), g.constant(y));
+    let loss = critic_loss(&mut g, (q1, q2), (&p1, &p2), s, a, yv);
+    let out = g.backward(loss).map(|()| {
+        let all: Vec<Var> = p1.iter().chain(&p2).copied().collect();
+        (f64::from(g.value(loss).item()), g.take_grads(&all))
+    });
+    *pool = g.into_pool();
+    out.map_err(SacError::from)
+}
+
+/// V regression towards `min Q(s, a~pi) - alpha log pi` (eq. 9); returns the loss.
+fn value_step(
+    pool: &mut TensorPool,
+    v: &mut Mlp,
+    opt: &mut Adam,
+    obs: &Tensor,
+    target: &Tensor,
+    update: u64,
+) -> Result<f64, SacError> {
+    let mut g = Graph::with_pool(std::mem::take(pool));
+    let p = g.params(v.params());
+    let (x, t) = (g.constant(obs), g.constant(target));
+    let loss_var = value_loss(&mut g, v, &p, x, t);
+    g.backward(loss_var)?;
+    let loss = f64::from(g.value(loss_var).item());
+    let grads = g.take_grads(&p);
+    *pool = g.into_pool();
+    finite("v_loss", loss, update)?;
+    opt.step(v.params_mut(), &grads)?;
+    Ok(loss)
+}
+
+/// The policy loss and the actor's gradients, on one tape.
+fn policy_grads(
+    pool: &mut TensorPool,
+    actor: &PolicyNet,
+    (q1, q2): (&Mlp, &Mlp),
+    batch: &Batch,
+    args: PolicyArgs<'_>,
+) -> Result<PolicyOut, SacError> {
+    let mut g = Graph::with_pool(std::mem::take(pool));
+    let pa = g.params(actor.params());
+    let x = g.constant(&batch.obs);
+    let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
+    let inputs = args.inputs(joint_pos_of(&mut g, batch, args.eps.cols()));
+    let pl = policy_loss(&mut g, (actor, &pa), (q1, q2), (&p1, &p2), x, inputs);
+    let out = g.backward(pl.loss).map_err(SacError::from).and_then(|()| {
+        let loss = finite("pi_loss", f64::from(g.value(pl.loss).item()), args.update)?;
+        Ok(PolicyOut {
+            loss,
+            soft_v: g.value(pl.per_sample).map(|v| -v),
+            entropy: entropy_of(g.value(pl.log_prob)),
+            smooth: pl.smooth.map(|sm| f64::from(g.value(sm).item())),
+            grads: g.take_grads(&pa),
+        })
+    });
+    *pool = g.into_pool();
+    out
 }
 
 /// `V(obs)` of a frozen value network.
@@ -294,21 +431,22 @@ fn soft_q_of(
     actor: &PolicyNet,
     (t1, t2): &(Mlp, Mlp),
     obs: &Tensor,
-    eps: &Tensor,
-    alpha: f32,
-    bounds: (f32, f32),
+    args: PolicyArgs<'_>,
 ) -> Tensor {
     let mut g = Graph::with_pool(std::mem::take(pool));
     let pa = g.constants(actor.params());
     let x = g.constant(obs);
-    let s = sample(&mut g, actor, &pa, x, eps, bounds);
+    let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
     let sa = g.concat(&[x, s.action]);
     let (p1, p2) = (g.constants(t1.params()), g.constants(t2.params()));
     let (q1, q2) = twin_q(&mut g, (t1, t2), (&p1, &p2), sa);
     let q = g.minimum(q1, q2);
-    let ent = g.scale(s.log_prob, alpha);
+    let ent = g.scale(s.log_prob, args.alpha);
     let soft = g.sub(q, ent);
     let value = g.value(soft).clone();
     *pool = g.into_pool();
     value
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,9 +1,9 @@
 //! The three SAC losses on the tape, generic over the element type so the
 //! tests can check their gradients against finite differences in f64.
 
-use mes_nn::{Graph, Mlp, Network, Scalar, Tensor, Var};
+use mes_nn::{Activation, Graph, Linear, Mlp, Network, Scalar, Tensor, Var};
 
-use crate::policy::sample;
+use crate::policy::{Sample, sample};
 
 /// `Q1(s, a), Q2(s, a)` with `sa = [s, a]`.
 pub fn twin_q<T: Scalar>(
@@ -15,7 +15,34 @@ pub fn twin_q<T: Scalar>(
     (q1.forward(g, p1, sa), q2.forward(g, p2, sa))
 }
 
-fn half_mse<T: Scalar>(g: &mut Graph<'_, T>, x: Var, target: Var) -> Var {
+/// A critic's first layer `sa W1 + b1`, before its activation: with
+/// [`critic_rest`] it is [`Mlp::forward`], op for op, split where the twin
+/// critics of the policy loss can run on two threads.
+pub fn critic_first<T: Scalar>(g: &mut Graph<'_, T>, p: &[Var], sa: Var) -> Var {
+    Linear::forward(g, p[0], p[1], sa)
+}
+
+/// The rest of [`Mlp::forward`] after [`critic_first`]: the first activation
+/// and every later layer.
+pub fn critic_rest<T: Scalar>(g: &mut Graph<'_, T>, q: &Mlp<T>, p: &[Var], z: Var) -> Var {
+    let mut h = activate(g, q.activation(0), z);
+    for l in 1..q.layers().len() {
+        let z = Linear::forward(g, p[2 * l], p[2 * l + 1], h);
+        h = activate(g, q.activation(l), z);
+    }
+    h
+}
+
+fn activate<T: Scalar>(g: &mut Graph<'_, T>, act: Activation, x: Var) -> Var {
+    match act {
+        Activation::Identity => x,
+        Activation::Relu => g.relu(x),
+        Activation::Tanh => g.tanh(x),
+    }
+}
+
+/// `0.5 mean((x - target)^2)`.
+pub(crate) fn half_mse<T: Scalar>(g: &mut Graph<'_, T>, x: Var, target: Var) -> Var {
     let d = g.sub(x, target);
     let sq = g.square(d);
     let m = g.mean(sq);
@@ -81,6 +108,17 @@ pub fn policy_loss<T: Scalar, N: Network<T> + ?Sized>(
     let sa = g.concat(&[obs, s.action]);
     let (q1, q2) = twin_q(g, qs, ps, sa);
     let q = g.minimum(q1, q2);
+    policy_tail(g, &s, q, &inputs)
+}
+
+/// [`policy_loss`] after `q = min_j Q_j(s, a)`: the entropy term, the mean
+/// and the smoothness term.
+pub(crate) fn policy_tail<T: Scalar>(
+    g: &mut Graph<'_, T>,
+    s: &Sample,
+    q: Var,
+    inputs: &PolicyInputs<'_, T>,
+) -> PolicyLoss {
     let ent = g.scale(s.log_prob, inputs.alpha);
     let per_sample = g.sub(ent, q);
     let mut loss = g.mean(per_sample);
