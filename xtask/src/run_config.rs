@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow};
-use mes_env::{Env, Pendulum, RandomInputs};
+use mes_env::{Catalogue, Env, Pendulum, RandomInputs, SelectObs};
 use mes_sac::{SacConfig, TrainConfig};
 use serde::{Deserialize, Serialize};
 
@@ -20,7 +20,16 @@ pub struct EnvSpec {
     /// Irrelevant inputs appended to the observation (section 5.2).
     #[serde(default)]
     pub random_inputs: usize,
+    /// Emit only these state variables, in this order (names from the env's
+    /// layout, e.g. `theta_dot`, `random_3`); all of them when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub select: Option<Vec<String>>,
 }
+
+/// An env that also publishes the names of its observation columns.
+pub trait LayoutEnv: Env + Catalogue {}
+
+impl<E: Env + Catalogue> LayoutEnv for E {}
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,6 +62,8 @@ impl RunConfig {
         }
         self.sac.validate()?;
         self.train.validate()?;
+        // Building the env checks the selected names against its layout.
+        self.make_env().map_err(|e| anyhow!("field `env.select`: {e}"))?;
         Ok(())
     }
 
@@ -60,16 +71,18 @@ impl RunConfig {
         toml::to_string(self).expect("a run config serialises")
     }
 
-    /// A fresh instance of the configured env.
-    pub fn make_env(&self) -> Result<Box<dyn Env>> {
-        let base = match self.env.name.as_str() {
-            "pendulum" => Pendulum::v1(),
+    /// A fresh instance of the configured env: the base env, then the
+    /// random inputs, then the selection of variables.
+    pub fn make_env(&self) -> Result<Box<dyn LayoutEnv>> {
+        let base: Box<dyn LayoutEnv> = match self.env.name.as_str() {
+            "pendulum" => Box::new(Pendulum::v1()),
             other => return Err(anyhow!("unknown env {other:?}")),
         };
-        Ok(if self.env.random_inputs > 0 {
-            Box::new(RandomInputs::new(base, self.env.random_inputs)?)
-        } else {
-            Box::new(base)
+        let env: Box<dyn LayoutEnv> =
+            if self.env.random_inputs > 0 { Box::new(RandomInputs::new(base, self.env.random_inputs)?) } else { base };
+        Ok(match &self.env.select {
+            Some(vars) => Box::new(SelectObs::new(env, vars)?),
+            None => env,
         })
     }
 }
@@ -87,6 +100,21 @@ mod tests {
         assert!(err.contains("gama"), "{err}");
         let err = RunConfig::parse("[env]\nname = \"cartpole\"\n", p).unwrap_err().to_string();
         assert!(err.contains("env.name") && err.contains("cartpole"), "{err}");
+        let err = RunConfig::parse("[env]\nname = \"pendulum\"\nselect = [\"theta\"]\n", p).unwrap_err().to_string();
+        assert!(err.contains("env.select") && err.contains("theta") && err.contains("theta_dot"), "{err}");
+    }
+
+    #[test]
+    fn selection_and_random_inputs_shape_the_observation() {
+        let text = "[env]\nname = \"pendulum\"\nrandom_inputs = 3\nselect = [\"random_2\", \"theta_dot\"]\n";
+        let config = RunConfig::parse(text, Path::new("x.toml")).unwrap();
+        let mut env = config.make_env().unwrap();
+        assert_eq!(env.observation_space().dim(), 2);
+        assert_eq!(env.layout().names().collect::<Vec<_>>(), ["random_2", "theta_dot"]);
+        let obs = env.reset(Some(1));
+        assert!(obs[0].abs() <= 1.0 && obs[1].abs() <= 8.0);
+        let back = RunConfig::parse(&config.to_toml(), Path::new("x.toml")).unwrap();
+        assert_eq!(back, config);
     }
 
     #[test]
