@@ -4,6 +4,7 @@
 mod bench;
 mod plot;
 mod run_config;
+mod select_states;
 mod study;
 mod train;
 
@@ -29,6 +30,8 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Train configs x seeds (resuming unfinished runs), then plot and summarise.
     Study(study::StudyArgs),
+    /// Automatic state selection (Algorithms 1 and 2) with SAC in the loop.
+    SelectStates(select_states::SelectArgs),
 }
 
 fn main() -> Result<()> {
@@ -38,5 +41,6 @@ fn main() -> Result<()> {
         Command::Eval(args) => train::eval(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Study(args) => study::run(&args),
+        Command::SelectStates(args) => select_states::run(&args),
     }
 }

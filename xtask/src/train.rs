@@ -65,8 +65,8 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     run(config, &out, resume)
 }
 
-/// Trains (or resumes) one run into `out` and prints its JSON summary.
-pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
+/// Trains (or resumes) one run into `out` and returns the trainer.
+pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer> {
     let toml = config.to_toml();
     let (env, eval_env) = (config.make_env()?, config.make_env()?);
     let mut trainer = if resume {
@@ -77,17 +77,33 @@ pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
         std::fs::write(out.join("config.toml"), &toml).with_context(|| format!("writing {}", out.display()))?;
         t
     };
-    let last = trainer.run()?;
+    trainer.run()?;
+    Ok(trainer)
+}
+
+/// Trains (or resumes) one run into `out` and prints its JSON summary.
+pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
+    let trainer = train_run(&config, out, resume)?;
+    let last = last_row(out)?;
     let summary = serde_json::json!({
         "out": out.display().to_string(),
         "epochs": trainer.epoch(),
-        "env_steps": last.as_ref().map(|r| r.env_steps),
-        "wall_s": last.as_ref().map(|r| r.wall_s),
-        "eval_return_mean": last.as_ref().and_then(|r| r.eval_return_mean),
-        "eval_return_std": last.as_ref().and_then(|r| r.eval_return_std),
+        "env_steps": last.get("env_steps"),
+        "wall_s": last.get("wall_s"),
+        "eval_return_mean": last.get("eval_return_mean"),
+        "eval_return_std": last.get("eval_return_std"),
     });
     println!("{summary}");
     Ok(())
+}
+
+/// The last row of `OUT/log.jsonl` (the same whether this process trained
+/// the run or found it finished).
+fn last_row(out: &Path) -> Result<serde_json::Value> {
+    let path = out.join("log.jsonl");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let line = text.lines().last().with_context(|| format!("{}: no epochs", path.display()))?;
+    serde_json::from_str(line).with_context(|| format!("parsing {}", path.display()))
 }
 
 #[derive(clap::Args)]

@@ -127,6 +127,16 @@ impl Sac {
         &self.actor
     }
 
+    /// The V network of the paper's variant (`None` for twin-Q).
+    pub fn value_net(&self) -> Option<&Mlp> {
+        self.v.as_ref().map(|(v, _)| v)
+    }
+
+    /// The twin critics `Q1`, `Q2`.
+    pub fn critics(&self) -> (&Mlp, &Mlp) {
+        (&self.q1, &self.q2)
+    }
+
     pub fn alpha(&self) -> f64 {
         f64::from(self.log_alpha.item()).exp()
     }

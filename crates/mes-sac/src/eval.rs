@@ -17,6 +17,27 @@ pub fn scale_action(a: &[f32], low: &[f32], high: &[f32], out: &mut [f32]) {
 
 /// The return of one deterministic episode per seed (capped at `max_steps` steps).
 pub fn evaluate_policy(actor: &PolicyNet, env: &mut dyn Env, seeds: &[u64], max_steps: usize) -> Vec<f64> {
+    rollout(actor, env, seeds, max_steps, None)
+}
+
+/// [`evaluate_policy`] that also appends every observation the policy acts on to `states`.
+pub fn evaluate_policy_states(
+    actor: &PolicyNet,
+    env: &mut dyn Env,
+    seeds: &[u64],
+    max_steps: usize,
+    states: &mut Vec<Vec<f32>>,
+) -> Vec<f64> {
+    rollout(actor, env, seeds, max_steps, Some(states))
+}
+
+fn rollout(
+    actor: &PolicyNet,
+    env: &mut dyn Env,
+    seeds: &[u64],
+    max_steps: usize,
+    mut states: Option<&mut Vec<Vec<f32>>>,
+) -> Vec<f64> {
     let space = env.action_space().clone();
     let d = space.dim();
     let mut ws = PolicyWorkspace::new(actor);
@@ -34,6 +55,9 @@ pub fn evaluate_policy(actor: &PolicyNet, env: &mut dyn Env, seeds: &[u64], max_
                 scale_action(&a, space.low(), space.high(), &mut env_a);
                 let st = env.step(&env_a);
                 total += st.reward;
+                if let Some(s) = states.as_deref_mut() {
+                    s.push(std::mem::take(&mut obs));
+                }
                 if st.terminated || st.truncated || st.info.unstable {
                     break;
                 }

@@ -22,7 +22,7 @@ mod trainer;
 pub use agent::{Sac, UpdateStats};
 pub use config::{ActorKind, SacConfig, TrainConfig, Variant};
 pub use error::SacError;
-pub use eval::{evaluate_policy, load_actor, resolve_checkpoint, scale_action};
+pub use eval::{evaluate_policy, evaluate_policy_states, load_actor, resolve_checkpoint, scale_action};
 pub use log::{EpochLog, EpochRow};
 pub use losses::{PolicyInputs, PolicyLoss, critic_loss, policy_loss, twin_q, value_loss};
 pub use policy::{PolicyNet, PolicyWorkspace, Sample, forward_one, sample};

@@ -73,16 +73,22 @@ pub fn select_state_space(
     rng: &mut Rng,
 ) -> Result<SelectionOutcome, StateSelError> {
     config.validate()?;
+    if let Some(name) = config.ranges.keys().find(|n| !initial.contains(n)) {
+        return Err(StateSelError::UnknownRangeVar { name: name.clone(), known: initial.to_vec() });
+    }
     let mut vars = initial.to_vec();
     let mut reports = Vec::new();
     for iteration in 0..config.max_iterations {
+        // Ranges of variables removed by an earlier iteration no longer apply.
+        let mut config = config.clone();
+        config.ranges.retain(|name, _| vars.contains(name));
         let mut trained =
             trainer.train(&vars, iteration).map_err(|source| StateSelError::Trainer { iteration, source })?;
         let found: Vec<String> = trained.layout.names().map(str::to_owned).collect();
         if found != vars {
             return Err(StateSelError::LayoutMismatch { iteration, expected: vars, found });
         }
-        let report = run_algorithm2(config, trained.value.as_mut(), &trained.states, &trained.layout, rng)?;
+        let report = run_algorithm2(&config, trained.value.as_mut(), &trained.states, &trained.layout, rng)?;
         let next = report.required_vars();
         reports.push(report);
         if next.is_empty() {
