@@ -6,3 +6,4 @@ mod alloc;
 mod nn;
 mod pd;
 mod reward;
+mod statesel;
