@@ -33,7 +33,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         Some(p) => cmd.args(["--package", p]),
         None => cmd.arg("--workspace"),
     };
-    cmd.args(["--benches", "--"]);
+    // `--benches` would also run the libraries' libtest benches, which reject
+    // criterion's flags; `--bench "*"` selects only the criterion targets.
+    cmd.args(["--bench", "*", "--"]);
     if let Some(f) = &args.filter {
         cmd.arg(f);
     }
