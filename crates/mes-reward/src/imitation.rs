@@ -55,6 +55,11 @@ pub struct ImitationTerms {
 pub(crate) const SUB_REWARD_NAMES: [&str; 4] = ["imitation.q", "imitation.qdot", "imitation.eef", "imitation.contact"];
 
 impl ImitationReward {
+    /// `[w_q, w_qdot, w_eef, w_contact]` of eq. 13.
+    pub fn weights(&self) -> [f64; 4] {
+        [self.w_q, self.w_qdot, self.w_eef, self.w_contact]
+    }
+
     /// The largest `r_imitation`: `w_q + w_qdot + w_eef + w_contact`.
     pub fn max_total(&self) -> f64 {
         self.w_q + self.w_qdot + self.w_eef + self.w_contact

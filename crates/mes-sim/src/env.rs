@@ -1,0 +1,379 @@
+//! `QuadrupedEnv`: a [`Task`] on the simulated quadruped behind mes-env's
+//! [`Env`] trait, with the 25 Hz / 400 Hz loop, the named state catalogue,
+//! randomisation, pushes and faults.
+
+use std::sync::Arc;
+
+use mes_env::{BoxSpace, Catalogue, Env, Info, ObsLayout, Step};
+use mes_pd::MultiRateLoop;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::glamx::EulerRot;
+use rapier3d::prelude::*;
+
+use crate::catalogue::{self, Catalogue as Columns};
+use crate::config::QuadrupedConfig;
+use crate::faults::Faults;
+use crate::model::{NUM_JOINTS, QuadrupedModel};
+use crate::randomisation::{DynamicsSample, Randomisation};
+use crate::sensors::{self, CONTACT_FORCE_THRESHOLD, Sensors, WorldPlant};
+use crate::task::{Measurement, ResetContext, Task};
+use crate::{SimError, World};
+
+/// A quadruped task as an [`Env`]. Observations are the configured subset of
+/// the catalogue (see [`QuadrupedEnv::catalogue`]); actions are 12 values in
+/// [-1, 1] mapped to joint targets `nominal + scale * a`.
+#[derive(Debug)]
+pub struct QuadrupedEnv {
+    config: QuadrupedConfig,
+    model: Arc<QuadrupedModel>,
+    world: World,
+    /// The world's state is unusable (it exploded): rebuild at reset.
+    rebuild: bool,
+    control: MultiRateLoop,
+    sensors: Sensors,
+    task: Box<dyn Task>,
+    randomisation: Randomisation,
+    faults: Faults,
+    rng: ChaCha8Rng,
+    catalogue: ObsLayout,
+    layout: ObsLayout,
+    columns: Vec<usize>,
+    obs_space: BoxSpace,
+    action_space: BoxSpace,
+    full: Vec<f64>,
+    last_obs: Vec<f32>,
+    m: Measurement,
+    nominal_q: [f64; NUM_JOINTS],
+    scale: [f64; NUM_JOINTS],
+    nominal_height: f64,
+    phase_period_s: f64,
+    steps: usize,
+    max_steps: usize,
+    next_push_s: f64,
+    dynamics: DynamicsSample,
+    terms: Vec<f64>,
+    /// The action after actuator faults, [-1, 1] units.
+    applied: [f64; NUM_JOINTS],
+}
+
+impl QuadrupedEnv {
+    /// Loads the config's URDF and builds the env around `task`.
+    pub fn new(config: QuadrupedConfig, task: Box<dyn Task>) -> Result<Self, SimError> {
+        config.validate()?;
+        let model = Arc::new(QuadrupedModel::load(config.urdf_path())?);
+        Self::with_model(config, model, task)
+    }
+
+    /// Like [`QuadrupedEnv::new`] with an already loaded robot (vector envs
+    /// share one).
+    pub fn with_model(
+        config: QuadrupedConfig,
+        model: Arc<QuadrupedModel>,
+        task: Box<dyn Task>,
+    ) -> Result<Self, SimError> {
+        config.validate()?;
+        config.control.validate(&model)?;
+        let dt = 1.0 / config.control.pd_hz;
+        let world = World::new(&model, &config.physics, &config.scene, dt)?;
+        let nominal_q = config.control.nominal_q();
+        let efforts: [f64; NUM_JOINTS] = std::array::from_fn(|i| model.joints()[i].effort);
+        let control = MultiRateLoop::new(&config.control.loop_config(), &config.control.joints(&model, &efforts))?;
+        let sensors = Sensors::new(config.observation.filter, config.control.pd_hz)?;
+        let catalogue = catalogue::layout();
+        let faults = Faults::new(&config.faults, &catalogue)?;
+        let names: Vec<String> = if config.observation.vars.is_empty() {
+            catalogue.names().map(str::to_owned).collect()
+        } else {
+            config.observation.vars.clone()
+        };
+        let (layout, columns) = catalogue.select(&names)?;
+        let obs_space = catalogue::space(&catalogue).select(&columns)?;
+        let action_space = BoxSpace::uniform(NUM_JOINTS, -1.0, 1.0)?;
+        let randomisation = config.randomisation.resolve()?;
+        let nominal_height = nominal_height(&model, &nominal_q);
+        let phase_period_s = task.phase_period_s().unwrap_or(config.observation.phase_period_s);
+        let max_steps = (config.episode_s * config.control.policy_hz).round().max(1.0) as usize;
+        let terms = vec![0.0; task.term_names().len()];
+        let links = model.link_names().len();
+        Ok(Self {
+            full: vec![0.0; catalogue.dim()],
+            last_obs: vec![0.0; layout.dim()],
+            dynamics: DynamicsSample {
+                friction: config.physics.friction,
+                torque_limit: efforts,
+                mass_scale: vec![1.0; links],
+                inertia_scale: vec![1.0; links],
+            },
+            scale: config.control.scale(),
+            config,
+            model,
+            world,
+            rebuild: false,
+            control,
+            sensors,
+            task,
+            randomisation,
+            faults,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            catalogue,
+            layout,
+            columns,
+            obs_space,
+            action_space,
+            m: Measurement::default(),
+            nominal_q,
+            nominal_height,
+            phase_period_s,
+            steps: 0,
+            max_steps,
+            next_push_s: f64::INFINITY,
+            terms,
+            applied: [0.0; NUM_JOINTS],
+        })
+    }
+
+    /// The full state catalogue (Figure 3) that `observation.vars` selects from.
+    pub fn catalogue(&self) -> &ObsLayout {
+        &self.catalogue
+    }
+
+    pub fn config(&self) -> &QuadrupedConfig {
+        &self.config
+    }
+
+    pub fn model(&self) -> &Arc<QuadrupedModel> {
+        &self.model
+    }
+
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    pub fn task(&self) -> &dyn Task {
+        self.task.as_ref()
+    }
+
+    /// The true state after the last reset or step.
+    pub fn measurement(&self) -> &Measurement {
+        &self.m
+    }
+
+    /// The last action as the actuators received it (after faults).
+    pub fn applied_action(&self) -> &[f64; NUM_JOINTS] {
+        &self.applied
+    }
+
+    /// What this episode's randomisation drew.
+    pub fn dynamics(&self) -> &DynamicsSample {
+        &self.dynamics
+    }
+
+    /// Base height at the nominal stance on flat ground, m.
+    pub fn nominal_height(&self) -> f64 {
+        self.nominal_height
+    }
+
+    /// Nominal joint positions (action 0), rad.
+    pub fn nominal_q(&self) -> &[f64; NUM_JOINTS] {
+        &self.nominal_q
+    }
+
+    /// The action that commands joint targets `q` (rad), unclamped.
+    pub fn action_for_targets(&self, q: &[f64; NUM_JOINTS]) -> [f64; NUM_JOINTS] {
+        std::array::from_fn(|i| (q[i] - self.nominal_q[i]) / self.scale[i])
+    }
+
+    /// Changes the push magnitude range (N s) from the next push on, for curricula.
+    pub fn set_push_magnitude(&mut self, magnitude: [f64; 2]) -> Result<(), SimError> {
+        let pushes = crate::push::PushConfig { magnitude, ..self.config.pushes };
+        pushes.validate()?;
+        self.config.pushes = pushes;
+        Ok(())
+    }
+
+    /// Changes the randomisation ranges from the next reset on, for curricula.
+    pub fn set_randomisation(&mut self, r: Randomisation) -> Result<(), SimError> {
+        r.validate()?;
+        self.randomisation = r;
+        Ok(())
+    }
+
+    /// The task, mutably (curricula change its weights).
+    pub fn task_mut(&mut self) -> &mut dyn Task {
+        self.task.as_mut()
+    }
+
+    fn schedule_push(&mut self) {
+        self.next_push_s = if self.config.pushes.enabled() {
+            self.m.time_s + self.config.pushes.next_interval(&mut self.rng)
+        } else {
+            f64::INFINITY
+        };
+    }
+
+    /// Refreshes the measurement and the full catalogue vector from the world.
+    fn measure(&mut self) {
+        let raw = *self.sensors.raw();
+        let pose = self.world.base_pose();
+        let inv = pose.rotation.inverse();
+        let (_, pitch, roll) = pose.rotation.to_euler(EulerRot::ZYX);
+        let m = &mut self.m;
+        m.time_s = self.steps as f64 / self.config.control.policy_hz;
+        let angle = std::f64::consts::TAU * m.time_s / self.phase_period_s;
+        m.phase = [angle.sin(), angle.cos()];
+        let t = pose.translation;
+        m.base_pos = [t.x as f64, t.y as f64, t.z as f64];
+        m.roll_pitch = [roll as f64, pitch as f64];
+        m.lin_vel = raw.lin_vel;
+        m.ang_vel = raw.ang_vel;
+        m.gravity = raw.gravity;
+        self.world.joint_state(&mut m.q, &mut m.qdot);
+        m.torque = raw.torque;
+        for (out, p) in m.foot_pos.iter_mut().zip(self.world.foot_positions()) {
+            let r = inv * (p - t);
+            *out = [r.x as f64, r.y as f64, r.z as f64];
+        }
+        m.foot_force = raw.foot_force;
+        m.foot_contact = raw.foot_force.map(|f| f > CONTACT_FORCE_THRESHOLD);
+        m.contacts = self.world.contacts();
+
+        let f = self.sensors.filtered();
+        let (q, qdot) = self.control.observation();
+        let cols = Columns {
+            lin_vel: &f[sensors::LIN_VEL],
+            ang_vel: &f[sensors::ANG_VEL],
+            gravity: &f[sensors::GRAVITY],
+            phase: &m.phase,
+            q,
+            qdot,
+            torque: &f[sensors::TORQUE],
+            foot_contact: &m.foot_contact.map(|c| c as u8 as f64),
+            foot_force: &f[sensors::FOOT_FORCE],
+            height: f[sensors::HEIGHT],
+            prev_action: &m.action,
+        };
+        cols.write(&mut self.full);
+        self.faults.apply_sensor(&mut self.full, &mut self.rng);
+    }
+
+    fn observation(&mut self) -> Vec<f32> {
+        let obs: Vec<f32> = self.columns.iter().map(|&c| self.full[c] as f32).collect();
+        self.last_obs.clone_from(&obs);
+        obs
+    }
+
+    fn unstable_step(&mut self) -> Step {
+        self.rebuild = true;
+        let info = Info { unstable: true, reward_terms: self.named_terms(), ..Info::default() };
+        Step { obs: self.last_obs.clone(), reward: 0.0, terminated: true, truncated: false, info }
+    }
+
+    fn named_terms(&self) -> Vec<(Arc<str>, f64)> {
+        self.task.term_names().iter().cloned().zip(self.terms.iter().copied()).collect()
+    }
+
+    fn joint_pos_action_units(&self) -> Vec<f32> {
+        let (q, _) = self.control.observation();
+        (0..NUM_JOINTS).map(|i| ((q[i] - self.nominal_q[i]) / self.scale[i]) as f32).collect()
+    }
+}
+
+impl Catalogue for QuadrupedEnv {
+    fn layout(&self) -> &ObsLayout {
+        &self.layout
+    }
+}
+
+impl Env for QuadrupedEnv {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.obs_space
+    }
+
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+
+    fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
+        if let Some(seed) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(seed);
+        }
+        // A fresh world per episode: rapier keeps contact caches, warm-start
+        // impulses and island orderings across steps, so reusing one would make
+        // an episode depend on the ones before it (and on an explosion).
+        let dt = 1.0 / self.config.control.pd_hz;
+        self.world = World::new(&self.model, &self.config.physics, &self.config.scene, dt)
+            .expect("the same config built this world before");
+        self.rebuild = false;
+        let efforts: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.model.joints()[i].effort);
+        let links = self.model.link_names().len();
+        self.dynamics = self.randomisation.sample(&mut self.rng, self.config.physics.friction, &efforts, links);
+        self.world.set_mass_scales(&self.dynamics.mass_scale, &self.dynamics.inertia_scale);
+        self.world.set_friction(self.dynamics.friction);
+        let joints = self.config.control.joints(&self.model, &self.dynamics.torque_limit);
+        self.control =
+            MultiRateLoop::new(&self.config.control.loop_config(), &joints).expect("validated at construction");
+        let ctx = ResetContext { model: &self.model, nominal_q: &self.nominal_q, nominal_height: self.nominal_height };
+        let state = self.task.initial_state(&mut self.rng, &ctx);
+        self.world.set_state(&state);
+        self.sensors.reset(&self.world);
+        self.control.reset(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
+        self.steps = 0;
+        let a = self.action_for_targets(&state.q).map(|a| a.clamp(-1.0, 1.0));
+        self.m.action = a;
+        self.m.prev_action = a;
+        self.terms.fill(0.0);
+        self.measure();
+        self.schedule_push();
+        self.observation()
+    }
+
+    fn step(&mut self, action: &[f32]) -> Step {
+        assert_eq!(action.len(), NUM_JOINTS, "action length");
+        if self.rebuild || action.iter().any(|a| !a.is_finite()) {
+            return self.unstable_step();
+        }
+        self.m.prev_action = self.m.action;
+        let mut a: [f64; NUM_JOINTS] = std::array::from_fn(|i| (action[i] as f64).clamp(-1.0, 1.0));
+        self.m.action = a;
+        self.faults.apply_actuator(&mut a, &mut self.rng);
+        self.applied = a;
+        let targets: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.nominal_q[i] + self.scale[i] * a[i]);
+        if self.m.time_s >= self.next_push_s {
+            let [x, y] = self.config.pushes.draw(&mut self.rng);
+            self.world.push_base(Vector::new(x as Real, y as Real, 0.0));
+            self.schedule_push();
+        }
+        let mut plant = WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] };
+        self.control.policy_step(&mut plant, &targets).expect("finite targets of the right length");
+        self.steps += 1;
+        if self.world.exploded() {
+            return self.unstable_step();
+        }
+        self.measure();
+        if self.full.iter().any(|x| !x.is_finite()) {
+            return self.unstable_step();
+        }
+        let outcome = self.task.evaluate(&self.m, &mut self.terms);
+        let obs = self.observation();
+        Step {
+            obs,
+            reward: outcome.reward,
+            terminated: outcome.terminated,
+            truncated: !outcome.terminated && self.steps >= self.max_steps,
+            info: Info {
+                reward_terms: self.named_terms(),
+                joint_pos_action_units: self.joint_pos_action_units(),
+                unstable: false,
+            },
+        }
+    }
+}
+
+/// Base height with the legs at `q`, feet on z = 0 (the lowest foot sphere
+/// touching), base level.
+pub(crate) fn nominal_height(model: &QuadrupedModel, q: &[f64; NUM_JOINTS]) -> f64 {
+    let feet = crate::kinematics::foot_positions_in_base(model, q);
+    let lowest = feet.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    -lowest + model.foot_radius()
+}

@@ -1,0 +1,41 @@
+//! mes-sim: rapier3d environments for Multi-Expert Synthesis.
+//!
+//! - [`QuadrupedModel`]: an ANYmal-like robot read from URDF
+//!   (`assets/quadruped/quadruped.urdf`) and checked.
+//! - [`World`]: one rapier world with the robot and a [`Scene`]; impulse or
+//!   multibody joints ([`JointModel`]), joint torques, contacts, explosions.
+//! - [`QuadrupedEnv`]: a [`Task`] behind mes-env's `Env` trait: the 25 Hz
+//!   policy / 400 Hz PD loop of mes-pd, the state catalogue of Figure 3
+//!   ([`catalogue::VARS`]), dynamics randomisation (Table 1), pushes, sensor
+//!   and actuator faults, all from a [`QuadrupedConfig`].
+//! - [`tasks`]: the skills (stand, ...).
+
+pub mod catalogue;
+mod config;
+mod env;
+mod error;
+mod faults;
+pub mod kinematics;
+pub mod model;
+mod push;
+mod randomisation;
+mod scene;
+mod sensors;
+mod task;
+pub mod tasks;
+mod world;
+
+pub use config::{ControlConfig, ObservationConfig, QuadrupedConfig, RandomisationConfig};
+pub use env::QuadrupedEnv;
+pub use error::SimError;
+pub use faults::{ActuatorFault, FaultConfig, FaultKind, SensorFault};
+pub use model::{JointSpec, QuadrupedModel};
+pub use push::PushConfig;
+pub use randomisation::{DynamicsSample, Randomisation};
+pub use scene::Scene;
+pub use sensors::{CONTACT_FORCE_THRESHOLD, RawSignals};
+pub use task::{Measurement, Outcome, ResetContext, Task};
+pub use world::{ContactSummary, JointModel, PhysicsConfig, RobotState, World};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,355 @@
+//! Acceptance tests of the simulated quadruped (issue 5).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use mes_env::Env;
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::*;
+
+use crate::faults::FaultKind;
+use crate::tasks::Stand;
+use crate::*;
+
+pub(crate) fn reward_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/rewards").join(name)
+}
+
+fn stand_env(config: QuadrupedConfig) -> QuadrupedEnv {
+    QuadrupedEnv::new(config, Box::new(Stand::new(&reward_path("stand.toml"), 0.0).unwrap())).unwrap()
+}
+
+fn tilt(m: &Measurement) -> f64 {
+    (-m.gravity[2]).clamp(-1.0, 1.0).acos()
+}
+
+#[test]
+fn it_stands_ten_seconds_at_a_steady_height_without_tilt() {
+    for joint_model in [JointModel::Impulse, JointModel::Multibody] {
+        let config = QuadrupedConfig {
+            physics: PhysicsConfig { joint_model, ..PhysicsConfig::default() },
+            episode_s: 10.0,
+            ..QuadrupedConfig::default()
+        };
+        let mut env = stand_env(config);
+        env.reset(Some(1));
+        let (mut lo, mut hi, mut max_tilt) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for k in 0..250 {
+            let s = env.step(&[0.0; 12]);
+            assert!(!s.terminated && !s.info.unstable, "{joint_model:?} step {k}");
+            assert_eq!(s.truncated, k == 249);
+            // The first second settles the 1 cm drop.
+            if k >= 25 {
+                let m = env.measurement();
+                lo = lo.min(m.base_pos[2]);
+                hi = hi.max(m.base_pos[2]);
+                max_tilt = max_tilt.max(tilt(m));
+            }
+        }
+        assert!(hi - lo < 0.02 && (lo - env.nominal_height()).abs() < 0.03, "{joint_model:?}: height {lo}..{hi}");
+        assert!(max_tilt < 1f64.to_radians(), "{joint_model:?}: tilt {max_tilt} rad");
+    }
+}
+
+#[test]
+fn standing_foot_forces_carry_the_weight() {
+    let mut env = stand_env(QuadrupedConfig::default());
+    env.reset(Some(2));
+    let mut sum = 0.0;
+    for k in 0..75 {
+        env.step(&[0.0; 12]);
+        if k >= 50 {
+            sum += env.measurement().foot_force.iter().sum::<f64>();
+        }
+    }
+    let mg = env.model().total_mass() * 9.81;
+    let mean = sum / 25.0;
+    assert!((mean - mg).abs() < 0.05 * mg, "feet carry {mean} N, m g = {mg} N");
+    assert!(env.measurement().foot_contact.iter().all(|&c| c));
+    assert_eq!(env.measurement().contacts, ContactSummary::default());
+}
+
+/// A task that starts wherever it is told.
+#[derive(Debug)]
+struct StartAt {
+    states: Vec<RobotState>,
+    names: Vec<Arc<str>>,
+}
+
+impl Task for StartAt {
+    fn name(&self) -> &str {
+        "start_at"
+    }
+    fn term_names(&self) -> &[Arc<str>] {
+        &self.names
+    }
+    fn max_reward(&self) -> f64 {
+        0.0
+    }
+    fn initial_state(&mut self, _: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
+        let mut s = if self.states.len() > 1 { self.states.remove(0) } else { self.states[0].clone() };
+        if s.q == [0.0; 12] {
+            s.q = *ctx.nominal_q;
+        }
+        s
+    }
+    fn evaluate(&mut self, _: &Measurement, _: &mut [f64]) -> Outcome {
+        Outcome::default()
+    }
+}
+
+fn state(pose: Pose, linvel: Vector) -> RobotState {
+    RobotState { base_pose: pose, base_linvel: linvel, base_angvel: Vector::ZERO, q: [0.0; 12], qdot: [0.0; 12] }
+}
+
+fn start_at(config: QuadrupedConfig, states: Vec<RobotState>) -> QuadrupedEnv {
+    QuadrupedEnv::new(config, Box::new(StartAt { states, names: Vec::new() })).unwrap()
+}
+
+#[test]
+fn dropped_on_its_side_it_comes_to_rest() {
+    let side =
+        Pose::from_parts(Vector::new(0.0, 0.0, 0.3 + 0.2), Rotation::from_rotation_x(std::f32::consts::FRAC_PI_2));
+    let mut env = start_at(QuadrupedConfig::default(), vec![state(side, Vector::ZERO)]);
+    env.reset(Some(3));
+    for k in 0..100 {
+        let s = env.step(&[0.0; 12]);
+        assert!(!s.info.unstable, "exploded at step {k}");
+    }
+    let m = env.measurement();
+    let speed = m.lin_vel.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let spin = m.ang_vel.iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!(speed < 0.05 && spin < 0.1, "still moving: {speed} m/s, {spin} rad/s");
+    assert!(m.base_pos[2] > 0.05 && m.base_pos[2] < 0.5, "height {}", m.base_pos[2]);
+    assert_ne!(m.contacts.non_foot_links_on_scene, 0, "lying on its side, links touch the ground");
+}
+
+#[test]
+fn an_exploding_episode_ends_flagged_and_does_not_poison_the_next() {
+    let stand = state(Pose::translation(0.0, 0.0, 0.45), Vector::ZERO);
+    let blast = state(Pose::translation(0.0, 0.0, 0.45), Vector::new(0.0, 0.0, 1e6));
+    let mut env = start_at(QuadrupedConfig::default(), vec![blast, stand.clone()]);
+    env.reset(Some(4));
+    let s = env.step(&[0.0; 12]);
+    assert!(s.terminated && s.info.unstable && s.obs.iter().all(|x| x.is_finite()));
+    assert!(env.step(&[0.0; 12]).info.unstable, "stepping a dead episode stays terminal");
+    let nan = env.step(&[f32::NAN; 12]);
+    assert!(nan.terminated && nan.info.unstable);
+
+    let mut fresh = start_at(QuadrupedConfig::default(), vec![stand]);
+    assert_eq!(env.reset(Some(5)), fresh.reset(Some(5)));
+    for _ in 0..10 {
+        assert_eq!(env.step(&[0.1; 12]), fresh.step(&[0.1; 12]));
+    }
+}
+
+#[test]
+fn absurd_gains_end_the_episode_instead_of_panicking() {
+    let mut config = QuadrupedConfig::default();
+    config.control.gains = mes_pd::PdGains { kp: 1e5, kd: 1e3 };
+    config.randomisation.torque_limit = Some([10.0, 10.0]);
+    config.control.action_filter = mes_pd::FilterConfig { order: 1, cutoff_hz: 150.0 };
+    let mut env = stand_env(config);
+    env.reset(Some(0));
+    let mut ended = false;
+    for k in 0..50 {
+        let a = if k % 2 == 0 { [1.0; 12] } else { [-1.0; 12] };
+        let s = env.step(&a);
+        assert!(s.obs.iter().all(|x| x.is_finite()));
+        if s.info.unstable {
+            ended = s.terminated;
+            break;
+        }
+    }
+    assert!(ended, "1e5 N m/rad with 1e3 N m s/rad at 400 Hz must blow up and be caught");
+}
+
+#[test]
+fn same_seed_same_actions_same_trajectory() {
+    let config = QuadrupedConfig {
+        randomisation: RandomisationConfig { preset: "training".into(), ..RandomisationConfig::default() },
+        pushes: PushConfig { magnitude: [10.0, 30.0], interval_s: [0.5, 1.0] },
+        ..QuadrupedConfig::default()
+    };
+    let run = || {
+        let mut env = stand_env(config.clone());
+        let mut out = vec![env.reset(Some(9))];
+        for k in 0..60 {
+            let a: Vec<f32> = (0..12).map(|j| ((k * 7 + j * 3) as f32 * 0.37).sin() * 0.5).collect();
+            out.push(env.step(&a).obs);
+        }
+        out
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn randomised_masses_and_friction_lie_in_the_chosen_ranges() {
+    let config = QuadrupedConfig {
+        randomisation: RandomisationConfig { preset: "testing".into(), ..RandomisationConfig::default() },
+        ..QuadrupedConfig::default()
+    };
+    let r = Randomisation::testing();
+    let mut env = stand_env(config);
+    let mut frictions = Vec::new();
+    for episode in 0..5 {
+        env.reset(Some(episode));
+        env.step(&[0.0; 12]);
+        let w = env.world();
+        let d = env.dynamics().clone();
+        for i in 0..env.model().link_names().len() {
+            let (mass, _) = w.link_mass(i);
+            let scale = mass / w.nominal_link_mass(i);
+            assert!((r.mass[0] - 1e-4..=r.mass[1] + 1e-4).contains(&scale), "link {i}: mass scale {scale}");
+            assert!((scale - d.mass_scale[i]).abs() < 1e-4);
+        }
+        let mu = w.robot_friction() / 0.7;
+        assert!((r.friction[0] - 1e-4..=r.friction[1] + 1e-4).contains(&mu), "friction scale {mu}");
+        assert!(
+            d.torque_limit
+                .iter()
+                .all(|t| (r.torque_limit[0] * 40.0 - 1e-9..=r.torque_limit[1] * 40.0 + 1e-9).contains(t))
+        );
+        frictions.push(mu);
+    }
+    assert!(frictions.windows(2).any(|w| w[0] != w[1]), "each episode draws anew");
+}
+
+#[test]
+fn each_sensor_fault_changes_exactly_its_channels() {
+    let kinds = [FaultKind::Noise { std: 0.5 }, FaultKind::Zero, FaultKind::Uniform { low: -3.0, high: 3.0 }];
+    for kind in kinds {
+        let faulty = QuadrupedConfig {
+            faults: FaultConfig {
+                sensor: vec![SensorFault { var: "joint_vel".into(), channels: vec![1, 7], kind }],
+                actuator: Vec::new(),
+            },
+            ..QuadrupedConfig::default()
+        };
+        let (mut a, mut b) = (stand_env(QuadrupedConfig::default()), stand_env(faulty));
+        a.reset(Some(1));
+        b.reset(Some(1));
+        let cols = a.catalogue().range("joint_vel").unwrap();
+        let faulted = [cols.start + 1, cols.start + 7];
+        for _ in 0..5 {
+            let (x, y) = (a.step(&[0.2; 12]).obs, b.step(&[0.2; 12]).obs);
+            for c in 0..x.len() {
+                if faulted.contains(&c) {
+                    assert_ne!(x[c], y[c], "{kind:?}: column {c} should change");
+                } else {
+                    assert_eq!(x[c], y[c], "{kind:?}: column {c} should not change");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn each_actuator_fault_changes_exactly_its_joints() {
+    let kinds = [FaultKind::Noise { std: 0.3 }, FaultKind::Zero, FaultKind::Uniform { low: -1.0, high: 1.0 }];
+    for kind in kinds {
+        let config = QuadrupedConfig {
+            faults: FaultConfig { sensor: Vec::new(), actuator: vec![ActuatorFault { joints: vec![2, 9], kind }] },
+            ..QuadrupedConfig::default()
+        };
+        let mut env = stand_env(config);
+        env.reset(Some(1));
+        for _ in 0..3 {
+            env.step(&[0.5; 12]);
+            let applied = env.applied_action();
+            for (j, &a) in applied.iter().enumerate() {
+                if j == 2 || j == 9 {
+                    assert_ne!(a, 0.5, "{kind:?}: joint {j}");
+                } else {
+                    assert_eq!(a, 0.5, "{kind:?}: joint {j}");
+                }
+            }
+            if kind == FaultKind::Zero {
+                assert_eq!((applied[2], applied[9]), (0.0, 0.0));
+            }
+        }
+    }
+}
+
+#[test]
+fn pushes_move_the_base() {
+    let config = QuadrupedConfig {
+        pushes: PushConfig { magnitude: [60.0, 60.0], interval_s: [0.2, 0.2] },
+        ..QuadrupedConfig::default()
+    };
+    let mut env = stand_env(config);
+    let mut calm = stand_env(QuadrupedConfig::default());
+    env.reset(Some(1));
+    calm.reset(Some(1));
+    let mut max_speed = [0.0f64; 2];
+    for _ in 0..10 {
+        env.step(&[0.0; 12]);
+        calm.step(&[0.0; 12]);
+        for (s, e) in max_speed.iter_mut().zip([&env, &calm]) {
+            let v = e.measurement().lin_vel;
+            *s = s.max((v[0] * v[0] + v[1] * v[1]).sqrt());
+        }
+    }
+    // 60 N s on 30 kg: up to 2 m/s at the instant of the push.
+    assert!(max_speed[0] > max_speed[1] + 1.0, "{max_speed:?}");
+}
+
+#[test]
+fn the_env_passes_check_env_and_selects_by_name() {
+    let mut env = stand_env(QuadrupedConfig::default());
+    mes_env::check_env(&mut env, 7).unwrap();
+    mes_env::check_catalogue(&env).unwrap();
+    assert_eq!(env.catalogue().dim(), 68);
+    let config = QuadrupedConfig {
+        observation: ObservationConfig {
+            vars: vec!["gravity".into(), "joint_pos".into()],
+            ..ObservationConfig::default()
+        },
+        ..QuadrupedConfig::default()
+    };
+    let mut env = stand_env(config);
+    assert_eq!(env.reset(Some(0)).len(), 15);
+    assert_eq!(mes_env::Catalogue::layout(&env).names().collect::<Vec<_>>(), ["gravity", "joint_pos"]);
+}
+
+#[test]
+fn bad_configs_name_the_field_and_value() {
+    let err = QuadrupedConfig::from_toml_str(
+        "[physics]\nsubsteps = 2\njoint_model = \"impulse\"\nfriction = 0.7\nfoo = 1",
+        "q.toml",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("q.toml") && err.contains("foo"), "{err}");
+    let mut c = QuadrupedConfig::default();
+    c.physics.substeps = 0;
+    assert!(c.validate().unwrap_err().to_string().contains("physics.substeps"));
+    let mut c = QuadrupedConfig::default();
+    c.randomisation.preset = "wild".into();
+    let err = c.validate().unwrap_err().to_string();
+    assert!(err.contains("randomisation.preset") && err.contains("wild"), "{err}");
+    let mut c = QuadrupedConfig::default();
+    c.observation.vars = vec!["joint_pos".into(), "joint_accel".into()];
+    let err =
+        QuadrupedEnv::new(c, Box::new(Stand::new(&reward_path("stand.toml"), 0.0).unwrap())).unwrap_err().to_string();
+    assert!(err.contains("joint_accel"), "{err}");
+    let mut c = QuadrupedConfig::default();
+    c.faults.sensor.push(SensorFault { var: "joint_vel".into(), channels: vec![12], kind: FaultKind::Zero });
+    let err =
+        QuadrupedEnv::new(c, Box::new(Stand::new(&reward_path("stand.toml"), 0.0).unwrap())).unwrap_err().to_string();
+    assert!(err.contains("faults.sensor[0].channels") && err.contains("12"), "{err}");
+}
+
+#[test]
+fn slippery_and_plank_scenes_build() {
+    for scene in [
+        Scene::Planks { count: 20, max_height: 0.05, seed: 1 },
+        Scene::Slippery { start: 0.5, length: 2.0, friction_ratio: 0.2 },
+    ] {
+        let mut env = stand_env(QuadrupedConfig { scene, ..QuadrupedConfig::default() });
+        env.reset(Some(0));
+        for _ in 0..10 {
+            assert!(!env.step(&[0.0; 12]).info.unstable);
+        }
+    }
+}
