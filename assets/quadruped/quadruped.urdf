@@ -2,7 +2,7 @@
 <!-- An ANYmal-like quadruped for mes-sim, written from published ANYmal figures:
      base 0.53 x 0.27 x 0.2 m, 30.4 kg in all (base 16 kg, each leg 3.6 kg),
      thigh and shank 0.25 m, sphere feet of radius 0.03 m, 40 N m joints (Table 1).
-     Lengths m, masses kg, inertias kg m^2 about the link centre of mass, angles rad.
+     HAA-HFE lateral offset 0.09 m. Lengths m, masses kg, inertias kg m^2 about the link centre of mass, angles rad.
      Nominal stance HAA 0, HFE 0.6, KFE -1.2: feet under the hips, base at about 0.44 m. -->
 <robot name="mes_quadruped">
   <link name="base">
@@ -35,8 +35,8 @@
       <inertia ixx="0.0095" ixy="0" ixz="0" iyy="0.0095" iyz="0" izz="0.0015"/>
     </inertial>
     <collision name="LF_THIGH">
-      <origin xyz="0 0 -0.125" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.06 0.2"/></geometry>
+      <origin xyz="0 0 -0.135" rpy="0 0 0"/>
+      <geometry><box size="0.05 0.05 0.17"/></geometry>
     </collision>
   </link>
   <link name="LF_SHANK">
@@ -64,7 +64,7 @@
   <joint name="LF_HFE" type="revolute">
     <parent link="LF_HIP"/>
     <child link="LF_THIGH"/>
-    <origin xyz="0 0.08 0" rpy="0 0 0"/>
+    <origin xyz="0 0.09 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="-2.6" upper="2.6" effort="40" velocity="12"/>
   </joint>
@@ -93,8 +93,8 @@
       <inertia ixx="0.0095" ixy="0" ixz="0" iyy="0.0095" iyz="0" izz="0.0015"/>
     </inertial>
     <collision name="RF_THIGH">
-      <origin xyz="0 0 -0.125" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.06 0.2"/></geometry>
+      <origin xyz="0 0 -0.135" rpy="0 0 0"/>
+      <geometry><box size="0.05 0.05 0.17"/></geometry>
     </collision>
   </link>
   <link name="RF_SHANK">
@@ -122,7 +122,7 @@
   <joint name="RF_HFE" type="revolute">
     <parent link="RF_HIP"/>
     <child link="RF_THIGH"/>
-    <origin xyz="0 -0.08 0" rpy="0 0 0"/>
+    <origin xyz="0 -0.09 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="-2.6" upper="2.6" effort="40" velocity="12"/>
   </joint>
@@ -151,8 +151,8 @@
       <inertia ixx="0.0095" ixy="0" ixz="0" iyy="0.0095" iyz="0" izz="0.0015"/>
     </inertial>
     <collision name="LH_THIGH">
-      <origin xyz="0 0 -0.125" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.06 0.2"/></geometry>
+      <origin xyz="0 0 -0.135" rpy="0 0 0"/>
+      <geometry><box size="0.05 0.05 0.17"/></geometry>
     </collision>
   </link>
   <link name="LH_SHANK">
@@ -180,7 +180,7 @@
   <joint name="LH_HFE" type="revolute">
     <parent link="LH_HIP"/>
     <child link="LH_THIGH"/>
-    <origin xyz="0 0.08 0" rpy="0 0 0"/>
+    <origin xyz="0 0.09 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="-2.6" upper="2.6" effort="40" velocity="12"/>
   </joint>
@@ -209,8 +209,8 @@
       <inertia ixx="0.0095" ixy="0" ixz="0" iyy="0.0095" iyz="0" izz="0.0015"/>
     </inertial>
     <collision name="RH_THIGH">
-      <origin xyz="0 0 -0.125" rpy="0 0 0"/>
-      <geometry><box size="0.06 0.06 0.2"/></geometry>
+      <origin xyz="0 0 -0.135" rpy="0 0 0"/>
+      <geometry><box size="0.05 0.05 0.17"/></geometry>
     </collision>
   </link>
   <link name="RH_SHANK">
@@ -238,7 +238,7 @@
   <joint name="RH_HFE" type="revolute">
     <parent link="RH_HIP"/>
     <child link="RH_THIGH"/>
-    <origin xyz="0 -0.08 0" rpy="0 0 0"/>
+    <origin xyz="0 -0.09 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
     <limit lower="-2.6" upper="2.6" effort="40" velocity="12"/>
   </joint>

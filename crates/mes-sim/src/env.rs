@@ -49,6 +49,7 @@ pub struct QuadrupedEnv {
     nominal_height: f64,
     phase_period_s: f64,
     steps: usize,
+    start_time_s: f64,
     max_steps: usize,
     next_push_s: f64,
     dynamics: DynamicsSample,
@@ -126,6 +127,7 @@ impl QuadrupedEnv {
             nominal_height,
             phase_period_s,
             steps: 0,
+            start_time_s: 0.0,
             max_steps,
             next_push_s: f64::INFINITY,
             terms,
@@ -184,6 +186,15 @@ impl QuadrupedEnv {
         std::array::from_fn(|i| (q[i] - self.nominal_q[i]) / self.scale[i])
     }
 
+    /// One 400 Hz PD tick toward `action` ([-1, 1] units), without faults,
+    /// pushes or a new observation: for benchmarks and controllers that run
+    /// at the PD rate. The next [`Env::step`] measures as usual.
+    pub fn pd_tick(&mut self, action: &[f64; NUM_JOINTS]) {
+        let targets: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.nominal_q[i] + self.scale[i] * action[i]);
+        self.control.set_action(&targets).expect("finite targets of the right length");
+        self.control.tick(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
+    }
+
     /// Changes the push magnitude range (N s) from the next push on, for curricula.
     pub fn set_push_magnitude(&mut self, magnitude: [f64; 2]) -> Result<(), SimError> {
         let pushes = crate::push::PushConfig { magnitude, ..self.config.pushes };
@@ -206,7 +217,7 @@ impl QuadrupedEnv {
 
     fn schedule_push(&mut self) {
         self.next_push_s = if self.config.pushes.enabled() {
-            self.m.time_s + self.config.pushes.next_interval(&mut self.rng)
+            self.m.time_s - self.start_time_s + self.config.pushes.next_interval(&mut self.rng)
         } else {
             f64::INFINITY
         };
@@ -217,14 +228,15 @@ impl QuadrupedEnv {
         let raw = *self.sensors.raw();
         let pose = self.world.base_pose();
         let inv = pose.rotation.inverse();
-        let (_, pitch, roll) = pose.rotation.to_euler(EulerRot::ZYX);
+        let (yaw, pitch, roll) = pose.rotation.to_euler(EulerRot::ZYX);
         let m = &mut self.m;
-        m.time_s = self.steps as f64 / self.config.control.policy_hz;
+        m.time_s = self.start_time_s + self.steps as f64 / self.config.control.policy_hz;
         let angle = std::f64::consts::TAU * m.time_s / self.phase_period_s;
         m.phase = [angle.sin(), angle.cos()];
         let t = pose.translation;
         m.base_pos = [t.x as f64, t.y as f64, t.z as f64];
         m.roll_pitch = [roll as f64, pitch as f64];
+        m.yaw = yaw as f64;
         m.lin_vel = raw.lin_vel;
         m.ang_vel = raw.ang_vel;
         m.gravity = raw.gravity;
@@ -315,6 +327,7 @@ impl Env for QuadrupedEnv {
             MultiRateLoop::new(&self.config.control.loop_config(), &joints).expect("validated at construction");
         let ctx = ResetContext { model: &self.model, nominal_q: &self.nominal_q, nominal_height: self.nominal_height };
         let state = self.task.initial_state(&mut self.rng, &ctx);
+        self.start_time_s = self.task.start_time_s();
         self.world.set_state(&state);
         self.sensors.reset(&self.world);
         self.control.reset(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
@@ -339,7 +352,7 @@ impl Env for QuadrupedEnv {
         self.faults.apply_actuator(&mut a, &mut self.rng);
         self.applied = a;
         let targets: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.nominal_q[i] + self.scale[i] * a[i]);
-        if self.m.time_s >= self.next_push_s {
+        if self.m.time_s - self.start_time_s >= self.next_push_s {
             let [x, y] = self.config.pushes.draw(&mut self.rng);
             self.world.push_base(Vector::new(x as Real, y as Real, 0.0));
             self.schedule_push();

@@ -9,7 +9,9 @@
 //!   ([`catalogue::VARS`]), dynamics randomisation (Table 1), pushes, sensor
 //!   and actuator faults, all from a [`QuadrupedConfig`].
 //! - [`tasks`]: the skills (stand, ...).
+//! - [`BaselineTrot`]: the model-based trotting controller, reference and baseline.
 
+mod baseline_trot;
 pub mod catalogue;
 mod config;
 mod env;
@@ -25,6 +27,7 @@ mod task;
 pub mod tasks;
 mod world;
 
+pub use baseline_trot::{BaselineTrot, TrotConfig};
 pub use config::{ControlConfig, ObservationConfig, QuadrupedConfig, RandomisationConfig};
 pub use env::QuadrupedEnv;
 pub use error::SimError;

@@ -21,6 +21,8 @@ pub struct Measurement {
     pub base_pos: [f64; 3],
     /// Base roll and pitch, rad (ZYX Euler angles).
     pub roll_pitch: [f64; 2],
+    /// Base yaw, rad.
+    pub yaw: f64,
     /// Base velocity, body frame, m/s.
     pub lin_vel: [f64; 3],
     /// Base angular velocity, body frame, rad/s.
@@ -71,6 +73,12 @@ pub trait Task: Send + Debug {
     fn term_names(&self) -> &[Arc<str>];
     /// The largest reward a step can earn (sum of weights).
     fn max_reward(&self) -> f64;
+    /// Time (s) the episode's clock starts at, read after
+    /// [`Task::initial_state`]: reference state initialisation starts the
+    /// phase of eq. 14 where the sampled reference frame is.
+    fn start_time_s(&self) -> f64 {
+        0.0
+    }
     /// Period of the phase vector (eq. 14), s, when the task has one.
     fn phase_period_s(&self) -> Option<f64> {
         None

@@ -353,3 +353,23 @@ fn slippery_and_plank_scenes_build() {
         }
     }
 }
+
+#[test]
+fn the_baseline_controller_trots_forward_for_twenty_seconds() {
+    let mut env = stand_env(QuadrupedConfig { episode_s: 20.0, ..QuadrupedConfig::default() });
+    let mut trot = BaselineTrot::new(env.model(), TrotConfig::default()).unwrap();
+    env.reset(Some(0));
+    trot.reset();
+    for k in 0..500 {
+        let q = trot.targets(env.measurement());
+        let a: Vec<f32> = env.action_for_targets(&q).iter().map(|&a| a.clamp(-1.0, 1.0) as f32).collect();
+        let s = env.step(&a);
+        let m = env.measurement();
+        let fell = m.base_pos[2] < 0.25 || m.contacts.non_foot_links_on_scene != 0 || m.contacts.self_collision;
+        assert!(!fell && !s.terminated, "fell at step {k}: {m:?}");
+    }
+    let m = env.measurement();
+    let v = m.base_pos[0] / m.time_s;
+    assert!(v >= 0.3, "forward velocity {v} m/s");
+    assert!(m.roll_pitch.iter().all(|a| a.abs() < 0.2), "{:?}", m.roll_pitch);
+}

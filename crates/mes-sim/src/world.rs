@@ -42,7 +42,7 @@ pub struct PhysicsConfig {
 
 impl Default for PhysicsConfig {
     fn default() -> Self {
-        Self { joint_model: JointModel::Impulse, substeps: 2, friction: 0.7 }
+        Self { joint_model: JointModel::Impulse, substeps: 1, friction: 0.7 }
     }
 }
 
