@@ -43,6 +43,9 @@ pub trait Env: Send {
     fn reset(&mut self, seed: Option<u64>) -> Vec<f32>;
     /// Applies `action` (length `action_space().dim()`).
     fn step(&mut self, action: &[f32]) -> Step;
+    /// A trainer starts epoch `epoch` (0-based; also after a resume):
+    /// curricula (section 3.2.4) change difficulty here. Wrappers forward it.
+    fn begin_epoch(&mut self, _epoch: usize) {}
 }
 
 impl<E: Env + ?Sized> Env for Box<E> {
@@ -60,5 +63,9 @@ impl<E: Env + ?Sized> Env for Box<E> {
 
     fn step(&mut self, action: &[f32]) -> Step {
         (**self).step(action)
+    }
+
+    fn begin_epoch(&mut self, epoch: usize) {
+        (**self).begin_epoch(epoch)
     }
 }

@@ -93,6 +93,10 @@ impl<E: Env> Env for RandomInputs<E> {
         self.append(&mut step.obs);
         step
     }
+
+    fn begin_epoch(&mut self, epoch: usize) {
+        self.inner.begin_epoch(epoch);
+    }
 }
 
 impl<E> Catalogue for RandomInputs<E> {

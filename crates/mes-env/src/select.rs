@@ -78,6 +78,10 @@ impl<E: Env> Env for SelectObs<E> {
         step.obs = self.cut(&step.obs);
         step
     }
+
+    fn begin_epoch(&mut self, epoch: usize) {
+        self.inner.begin_epoch(epoch);
+    }
 }
 
 impl<E> Catalogue for SelectObs<E> {

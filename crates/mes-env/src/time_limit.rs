@@ -80,6 +80,10 @@ impl<E: Env> Env for TimeLimit<E> {
         }
         step
     }
+
+    fn begin_epoch(&mut self, epoch: usize) {
+        self.inner.begin_epoch(epoch);
+    }
 }
 
 impl<E: Catalogue> Catalogue for TimeLimit<E> {

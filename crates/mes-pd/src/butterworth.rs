@@ -7,7 +7,7 @@
 use std::f64::consts::PI;
 
 use realfft::num_complex::Complex64;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::PdError;
 
@@ -16,7 +16,7 @@ use crate::PdError;
 const MAX_ORDER: usize = 16;
 
 /// What low-pass filter to design.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FilterConfig {
     /// 1 to 16; first order for measured states (section 3.2.1).

@@ -1,11 +1,11 @@
 //! Per-joint PD gains and limits.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::PdError;
 
 /// The gains of one joint's PD law (eq. 1).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PdGains {
     /// `K_P`, N m/rad, >= 0; typically 40 to 150 for a 40 N m quadruped joint.
@@ -15,7 +15,7 @@ pub struct PdGains {
 }
 
 /// What one joint's actuator can do.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointLimits {
     /// Lowest target position, rad; e.g. -0.8 for a hip abduction joint.
@@ -30,7 +30,7 @@ pub struct JointLimits {
 }
 
 /// One actuated joint: its name (for errors and logs), gains and limits.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointConfig {
     pub name: String,

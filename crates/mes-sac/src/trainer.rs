@@ -162,6 +162,9 @@ impl Trainer {
         let started = Instant::now();
         let (obs_dim, act_dim) = (self.sac.obs_dim, self.sac.act_dim);
         let space = self.env.action_space().clone();
+        // Curricula key on the epoch, which a resumed run restores.
+        self.env.begin_epoch(self.progress.epoch);
+        self.eval_env.begin_epoch(self.progress.epoch);
         let mut obs = self.env.reset(Some(self.episode_seed()));
         check_obs(&obs, obs_dim)?;
         let (mut action, mut env_action) = (vec![0.0f32; act_dim], vec![0.0f32; act_dim]);

@@ -7,7 +7,7 @@
 //! the env's PD loop. It acts at the policy rate through the same actions a
 //! learned policy uses.
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 use crate::kinematics::LegGeometry;
@@ -15,7 +15,7 @@ use crate::model::QuadrupedModel;
 use crate::task::Measurement;
 
 /// Gait parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrotConfig {
     /// Gait cycle, s (typical 0.4 to 0.6).

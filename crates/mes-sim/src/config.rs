@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use mes_pd::{FilterConfig, JointConfig, JointLimits, LoopConfig, PdGains};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 use crate::faults::FaultConfig;
@@ -16,7 +16,7 @@ use crate::scene::Scene;
 use crate::world::PhysicsConfig;
 
 /// The whole env.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QuadrupedConfig {
     /// The robot; the shipped `assets/quadruped/quadruped.urdf` when unset.
@@ -30,6 +30,22 @@ pub struct QuadrupedConfig {
     pub scene: Scene,
     /// Episode length, s; the env truncates (not terminates) after it.
     pub episode_s: f64,
+    /// Difficulty by training epoch (section 3.2.4): `[[curriculum]]` stages.
+    pub curriculum: Vec<CurriculumStage>,
+}
+
+/// From epoch `from_epoch` on (until the next stage), the env uses these
+/// settings; unset ones keep the config's value.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CurriculumStage {
+    pub from_epoch: usize,
+    /// Push magnitude range, N s.
+    pub push_magnitude: Option<[f64; 2]>,
+    /// 0 = nominal dynamics, 1 = the configured randomisation ranges.
+    pub randomisation_scale: Option<f64>,
+    /// Factor on the reward's regularisation weights, in [0, 1].
+    pub regularisation_scale: Option<f64>,
 }
 
 impl Default for QuadrupedConfig {
@@ -44,12 +60,13 @@ impl Default for QuadrupedConfig {
             faults: FaultConfig::default(),
             scene: Scene::Flat,
             episode_s: 10.0,
+            curriculum: Vec::new(),
         }
     }
 }
 
 /// The PD loop and the action mapping (section 3.1).
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlConfig {
     /// Policy rate, Hz (25 in the paper).
@@ -155,7 +172,7 @@ impl ControlConfig {
 }
 
 /// What the policy observes.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObservationConfig {
     /// State variables to emit, by catalogue name, in order; all when empty.
@@ -175,7 +192,7 @@ impl Default for ObservationConfig {
 
 /// `preset = "none" | "training" | "testing"` (Table 1), each range
 /// overridable.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RandomisationConfig {
     pub preset: String,
@@ -222,6 +239,35 @@ impl QuadrupedConfig {
         self.randomisation.resolve()?;
         if !(self.episode_s.is_finite() && self.episode_s > 0.0 && self.episode_s <= 3600.0) {
             return Err(SimError::config("episode_s", self.episode_s, "must be in (0, 3600] s"));
+        }
+        for (i, stage) in self.curriculum.iter().enumerate() {
+            let field = |f: &str| format!("curriculum[{i}].{f}");
+            if i > 0 && stage.from_epoch <= self.curriculum[i - 1].from_epoch {
+                return Err(SimError::config(
+                    field("from_epoch"),
+                    stage.from_epoch,
+                    "stages must start at increasing epochs",
+                ));
+            }
+            if let Some(m) = stage.push_magnitude {
+                PushConfig { magnitude: m, ..self.pushes }.validate().map_err(|_| {
+                    SimError::config(
+                        field("push_magnitude"),
+                        format!("{m:?}"),
+                        "must satisfy 0 <= min <= max <= 500 N s",
+                    )
+                })?;
+            }
+            for (name, v) in [
+                ("randomisation_scale", stage.randomisation_scale),
+                ("regularisation_scale", stage.regularisation_scale),
+            ] {
+                if let Some(v) = v {
+                    if !(0.0..=1.0).contains(&v) {
+                        return Err(SimError::config(field(name), v, "must be in [0, 1]"));
+                    }
+                }
+            }
         }
         let p = self.observation.phase_period_s;
         if !(p.is_finite() && p > 0.0) {

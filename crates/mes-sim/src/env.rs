@@ -34,6 +34,8 @@ pub struct QuadrupedEnv {
     sensors: Sensors,
     task: Box<dyn Task>,
     randomisation: Randomisation,
+    /// The configured ranges, which curricula scale into `randomisation`.
+    full_randomisation: Randomisation,
     faults: Faults,
     rng: ChaCha8Rng,
     catalogue: ObsLayout,
@@ -115,6 +117,7 @@ impl QuadrupedEnv {
             sensors,
             task,
             randomisation,
+            full_randomisation: randomisation,
             faults,
             rng: ChaCha8Rng::seed_from_u64(0),
             catalogue,
@@ -339,6 +342,21 @@ impl Env for QuadrupedEnv {
         self.measure();
         self.schedule_push();
         self.observation()
+    }
+
+    fn begin_epoch(&mut self, epoch: usize) {
+        let Some(stage) = self.config.curriculum.iter().rev().find(|s| s.from_epoch <= epoch).cloned() else {
+            return;
+        };
+        if let Some(m) = stage.push_magnitude {
+            self.config.pushes.magnitude = m;
+        }
+        if let Some(s) = stage.randomisation_scale {
+            self.randomisation = self.full_randomisation.scaled(s);
+        }
+        if let Some(s) = stage.regularisation_scale {
+            self.task.set_regularisation_scale(s);
+        }
     }
 
     fn step(&mut self, action: &[f32]) -> Step {

@@ -4,12 +4,12 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 
 /// What happens to a faulty channel.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum FaultKind {
     /// Adds N(0, std^2) every step (a noisy sensor, a noisy actuator).
@@ -53,7 +53,7 @@ impl FaultKind {
 /// A fault on the observation: `var` names a state variable of the
 /// catalogue (`joint_vel`), `channels` picks columns within it (all when
 /// empty).
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorFault {
     pub var: String,
@@ -66,7 +66,7 @@ pub struct SensorFault {
 /// A fault on the action: `joints` are indices 0..12 in the canonical order
 /// (`LF_HAA` = 0, ..., `RH_KFE` = 11), all when empty; the signal is the
 /// action in [-1, 1] units.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorFault {
     #[serde(default)]
@@ -76,7 +76,7 @@ pub struct ActuatorFault {
 }
 
 /// All faults of a config.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FaultConfig {
     #[serde(default)]

@@ -156,6 +156,15 @@ impl LegGeometry {
         [self.hip[0] + x, self.hip[1] + y * c1 - z * s1, self.hip[2] + y * s1 + z * c1]
     }
 
+    /// Knee (KFE joint) position in the base frame for joint angles `q`.
+    pub fn knee(&self, q: [f64; 3]) -> [f64; 3] {
+        let (s2, c2) = q[1].sin_cos();
+        let (x, z) = (-self.thigh * s2, -self.thigh * c2);
+        let (s1, c1) = q[0].sin_cos();
+        let y = self.offset;
+        [self.hip[0] + x, self.hip[1] + y * c1 - z * s1, self.hip[2] + y * s1 + z * c1]
+    }
+
     /// Joint angles (HAA, HFE, KFE) that put the foot centre at `p` (base
     /// frame) with the knee bent backwards (KFE <= 0); targets out of reach
     /// are pulled in to 99.9% of the full leg length.

@@ -2,13 +2,13 @@
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 
 /// Horizontal impulses on the base centre of mass, in a uniformly random
 /// direction, every `interval_s` (drawn uniformly) seconds.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PushConfig {
     /// Impulse magnitude range, N s; `[0, 0]` disables pushes. 30 N s moves

@@ -2,14 +2,14 @@
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 
 /// Scale ranges `[min, max]` relative to the nominal value, sampled
 /// uniformly at every reset. Table 1's sets are [`Randomisation::training`]
 /// and [`Randomisation::testing`].
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Randomisation {
     /// Contact friction (nominal 0.7): training 0.5-1.5, testing 0.3-1.7.
@@ -84,6 +84,17 @@ impl Randomisation {
             }
         }
         Ok(())
+    }
+
+    /// `s` of the way from nominal (0) to these ranges (1), for curricula.
+    pub fn scaled(&self, s: f64) -> Self {
+        let lerp = |[lo, hi]: [f64; 2]| [1.0 + s * (lo - 1.0), 1.0 + s * (hi - 1.0)];
+        Self {
+            friction: lerp(self.friction),
+            torque_limit: lerp(self.torque_limit),
+            inertia: lerp(self.inertia),
+            mass: lerp(self.mass),
+        }
     }
 
     /// Draws one episode's dynamics for `links` links around the nominal

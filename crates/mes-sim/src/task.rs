@@ -83,6 +83,9 @@ pub trait Task: Send + Debug {
     fn phase_period_s(&self) -> Option<f64> {
         None
     }
+    /// Scales the regularisation terms' weights by `scale` in [0, 1]
+    /// (curricula, section 3.2.4); tasks without any ignore it.
+    fn set_regularisation_scale(&mut self, _scale: f64) {}
     /// The state a new episode starts in.
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState;
     /// Fills `terms` (weighted) and decides termination.

@@ -3,7 +3,7 @@
 //! dynamics changes (mass, inertia, friction).
 
 use rapier3d::prelude::*;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::model::{NUM_JOINTS, QuadrupedModel};
 use crate::scene::{Scene, SceneBuilt};
@@ -15,7 +15,7 @@ pub(crate) const ROBOT: Group = Group::GROUP_1;
 pub(crate) const SCENE: Group = Group::GROUP_2;
 
 /// How the legs' joints are simulated.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum JointModel {
     /// Maximal coordinates held together by impulse constraints: about 3x
@@ -29,7 +29,7 @@ pub enum JointModel {
 }
 
 /// The physics settings of a world.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct PhysicsConfig {
     pub joint_model: JointModel,

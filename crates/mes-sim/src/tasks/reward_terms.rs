@@ -43,6 +43,8 @@ pub struct TaskReward {
     quantities: Vec<Quantity>,
     names: Vec<Arc<str>>,
     breakdown: RewardBreakdown,
+    /// Curriculum factor on the `reg_*` terms (section 3.2.4), in [0, 1].
+    reg_scale: f64,
 }
 
 impl TaskReward {
@@ -80,7 +82,7 @@ impl TaskReward {
             }
         }
         let breakdown = reward.breakdown();
-        Ok(Self { reward, quantities, names, breakdown })
+        Ok(Self { reward, quantities, names, breakdown, reg_scale: 1.0 })
     }
 
     pub fn reward(&self) -> &Reward {
@@ -96,6 +98,12 @@ impl TaskReward {
     /// Sum of weights: the most a step can earn.
     pub fn max_total(&self) -> f64 {
         self.reward.max_total()
+    }
+
+    /// Scales the regularisation terms' weights (curricula); `scale` in [0, 1]
+    /// keeps every reward within [0, sum of weights].
+    pub fn set_regularisation_scale(&mut self, scale: f64) {
+        self.reg_scale = scale.clamp(0.0, 1.0);
     }
 
     /// Evaluates eq. 12; writes the weighted terms (summing to the return value).
@@ -125,15 +133,15 @@ impl TaskReward {
                 Quantity::JointTorque => TermInput::Residual { desired: &ZERO, current: &m.torque },
             })
             .collect();
-        let total = self
-            .reward
+        self.reward
             .evaluate(&inputs, imitation, &mut self.breakdown)
             .expect("inputs are built to match the reward's terms");
         let b = &self.breakdown;
         let tw = self.reward.task_weight();
         let n = self.quantities.len();
         for (i, t) in self.reward.task().terms().iter().enumerate() {
-            terms[i] = tw * t.weight() * b.task_terms[i];
+            let scale = if t.name().starts_with("reg_") { self.reg_scale } else { 1.0 };
+            terms[i] = scale * tw * t.weight() * b.task_terms[i];
         }
         if let (Some((w, im)), Some(parts)) = (self.reward.imitation(), b.imitation) {
             let sub = im.weights();
@@ -142,6 +150,6 @@ impl TaskReward {
                 terms[n + k] = w * sub[k] * values[k];
             }
         }
-        total
+        terms[..self.names.len()].iter().sum()
     }
 }

@@ -44,6 +44,10 @@ impl Task for Stand {
         self.reward.max_total()
     }
 
+    fn set_regularisation_scale(&mut self, scale: f64) {
+        self.reward.set_regularisation_scale(scale);
+    }
+
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
         self.height = ctx.nominal_height;
         let noise = self.joint_noise;

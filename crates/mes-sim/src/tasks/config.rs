@@ -1,0 +1,46 @@
+//! Which task an env runs, from TOML (`[env.task]` of a run config).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use super::{GaitRecovery, RobustLocomotion, Stand, Trot};
+use crate::SimError;
+use crate::reference::Reference;
+use crate::task::Task;
+
+/// A task and its files. Relative paths are resolved against a root
+/// directory given to [`TaskConfig::build`] (the workspace root for xtask).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TaskConfig {
+    /// Hold the nominal stance (r_stand); joints start perturbed by up to
+    /// `joint_noise` rad.
+    Stand {
+        reward: PathBuf,
+        #[serde(default)]
+        joint_noise: f64,
+    },
+    /// Stand up from prone or supine poses (r_gr).
+    GaitRecovery { reward: PathBuf },
+    /// Trot by imitating `reference` (r_loco, eqs. 12-13).
+    Trot { reward: PathBuf, reference: PathBuf },
+    /// r_gr while fallen, r_loco otherwise (section 5.4.1).
+    RobustLocomotion { recovery_reward: PathBuf, locomotion_reward: PathBuf, reference: PathBuf },
+}
+
+impl TaskConfig {
+    pub fn build(&self, root: &Path) -> Result<Box<dyn Task>, SimError> {
+        let at = |p: &Path| if p.is_absolute() { p.to_path_buf() } else { root.join(p) };
+        let reference = |p: &Path| Reference::load(&at(p)).map(Arc::new);
+        Ok(match self {
+            TaskConfig::Stand { reward, joint_noise } => Box::new(Stand::new(&at(reward), *joint_noise)?),
+            TaskConfig::GaitRecovery { reward } => Box::new(GaitRecovery::new(&at(reward))?),
+            TaskConfig::Trot { reward, reference: r } => Box::new(Trot::new(&at(reward), reference(r)?)?),
+            TaskConfig::RobustLocomotion { recovery_reward, locomotion_reward, reference: r } => {
+                Box::new(RobustLocomotion::new(&at(recovery_reward), &at(locomotion_reward), reference(r)?)?)
+            }
+        })
+    }
+}

@@ -1,0 +1,65 @@
+//! Gait recovery (section 5.3.1, r_gr of Table 2): stand up from a prone or
+//! supine pose and stand still.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+use super::reward_terms::{Targets, TaskReward};
+use super::rsi::{Fallen, fallen_state};
+use crate::SimError;
+use crate::task::{Measurement, Outcome, ResetContext, Task};
+use crate::world::RobotState;
+
+/// Starts prone or supine (even odds) with random joints; terminates on
+/// self-collision only.
+#[derive(Clone, Debug)]
+pub struct GaitRecovery {
+    reward: TaskReward,
+    height: f64,
+}
+
+impl GaitRecovery {
+    /// `reward`: a TOML spec such as `configs/rewards/gait_recovery.toml`.
+    pub fn new(reward: &Path) -> Result<Self, SimError> {
+        Ok(Self { reward: TaskReward::load(reward)?, height: f64::NAN })
+    }
+}
+
+impl GaitRecovery {
+    /// Takes the standing height target from `ctx`.
+    pub(crate) fn prepare(&mut self, ctx: &ResetContext<'_>) {
+        self.height = ctx.nominal_height;
+    }
+}
+
+impl Task for GaitRecovery {
+    fn name(&self) -> &str {
+        "gait_recovery"
+    }
+
+    fn term_names(&self) -> &[Arc<str>] {
+        self.reward.names()
+    }
+
+    fn max_reward(&self) -> f64 {
+        self.reward.max_total()
+    }
+
+    fn set_regularisation_scale(&mut self, scale: f64) {
+        self.reward.set_regularisation_scale(scale);
+    }
+
+    fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
+        self.prepare(ctx);
+        let pose = if rng.random_bool(0.5) { Fallen::Prone } else { Fallen::Supine };
+        fallen_state(rng, ctx, pose)
+    }
+
+    fn evaluate(&mut self, m: &Measurement, terms: &mut [f64]) -> Outcome {
+        let reward = self.reward.evaluate(m, &Targets { vel: [0.0; 3], height: self.height }, None, terms);
+        Outcome { reward, terminated: m.contacts.self_collision }
+    }
+}

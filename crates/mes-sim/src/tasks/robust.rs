@@ -1,0 +1,95 @@
+//! Robust locomotion, the multi-expert task of section 5.4.1: the
+//! gait-recovery reward while fallen, the locomotion reward otherwise.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+use super::gait_recovery::GaitRecovery;
+use super::rsi::{Fallen, fallen_state};
+use super::trot::Trot;
+use crate::SimError;
+use crate::reference::Reference;
+use crate::task::{Measurement, Outcome, ResetContext, Task};
+use crate::world::RobotState;
+
+/// Fallen: base below this height, m (section 5.4.1: 0.4).
+pub const FALLEN_HEIGHT: f64 = 0.4;
+/// Fallen: roll or pitch beyond this, rad (section 5.4.1: 20 degrees).
+pub const FALLEN_TILT: f64 = 20.0 * std::f64::consts::PI / 180.0;
+
+/// Whether the robust task treats `m` as fallen (gait-recovery reward).
+pub fn is_fallen(m: &Measurement) -> bool {
+    m.base_pos[2] < FALLEN_HEIGHT || m.roll_pitch.iter().any(|a| a.abs() > FALLEN_TILT)
+}
+
+/// Terms: every gait-recovery term, then every locomotion term; the
+/// inactive reward's terms are 0. RSI: prone poses or reference frames,
+/// even odds. Terminates on self-collision.
+#[derive(Clone, Debug)]
+pub struct RobustLocomotion {
+    recovery: GaitRecovery,
+    trot: Trot,
+    names: Vec<Arc<str>>,
+    split: usize,
+    start_time_s: f64,
+}
+
+impl RobustLocomotion {
+    pub fn new(recovery_reward: &Path, locomotion_reward: &Path, reference: Arc<Reference>) -> Result<Self, SimError> {
+        let recovery = GaitRecovery::new(recovery_reward)?;
+        let trot = Trot::new(locomotion_reward, reference)?;
+        let names: Vec<Arc<str>> = recovery.term_names().iter().chain(trot.term_names()).cloned().collect();
+        let split = recovery.term_names().len();
+        Ok(Self { recovery, trot, names, split, start_time_s: 0.0 })
+    }
+}
+
+impl Task for RobustLocomotion {
+    fn name(&self) -> &str {
+        "robust_locomotion"
+    }
+
+    fn term_names(&self) -> &[Arc<str>] {
+        &self.names
+    }
+
+    fn max_reward(&self) -> f64 {
+        self.recovery.max_reward().max(self.trot.max_reward())
+    }
+
+    fn start_time_s(&self) -> f64 {
+        self.start_time_s
+    }
+
+    fn phase_period_s(&self) -> Option<f64> {
+        self.trot.phase_period_s()
+    }
+
+    fn set_regularisation_scale(&mut self, scale: f64) {
+        self.recovery.set_regularisation_scale(scale);
+        self.trot.reward_mut().set_regularisation_scale(scale);
+    }
+
+    fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
+        if rng.random_bool(0.5) {
+            let s = self.trot.reference_start(rng);
+            self.start_time_s = self.trot.start_time_s();
+            s
+        } else {
+            self.start_time_s = 0.0;
+            self.recovery.prepare(ctx);
+            fallen_state(rng, ctx, Fallen::Prone)
+        }
+    }
+
+    fn evaluate(&mut self, m: &Measurement, terms: &mut [f64]) -> Outcome {
+        terms.fill(0.0);
+        let (recovery, loco) = terms.split_at_mut(self.split);
+        let reward =
+            if is_fallen(m) { self.recovery.evaluate(m, recovery).reward } else { self.trot.evaluate_reward(m, loco) };
+        Outcome { reward, terminated: m.contacts.self_collision }
+    }
+}
