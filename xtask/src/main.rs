@@ -2,6 +2,7 @@
 //! always builds this in release mode.
 
 mod bench;
+mod play;
 mod plot;
 mod run_config;
 mod select_states;
@@ -30,6 +31,10 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Train configs x seeds (resuming unfinished runs), then plot and summarise.
     Study(study::StudyArgs),
+    /// Run the baseline trot controller or a trained policy in the simulator; prints one JSON line.
+    Play(play::PlayArgs),
+    /// Record the baseline trot's gait cycle as the trot task's imitation reference.
+    RecordReference(play::RecordArgs),
     /// Automatic state selection (Algorithms 1 and 2) with SAC in the loop.
     SelectStates(select_states::SelectArgs),
 }
@@ -42,5 +47,7 @@ fn main() -> Result<()> {
         Command::Plot(args) => plot::run(&args),
         Command::Study(args) => study::run(&args),
         Command::SelectStates(args) => select_states::run(&args),
+        Command::Play(args) => play::run(&args),
+        Command::RecordReference(args) => play::record(&args),
     }
 }

@@ -4,18 +4,21 @@
 //! names the file, the field and the value, and comes before anything is
 //! written.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow};
 use mes_env::{Catalogue, Env, Pendulum, RandomInputs, SelectObs};
 use mes_sac::{SacConfig, TrainConfig};
+use mes_sim::tasks::TaskConfig;
+use mes_sim::{QuadrupedConfig, QuadrupedEnv};
 use serde::{Deserialize, Serialize};
 
 /// The environment of a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnvSpec {
-    /// A registered env: `pendulum` (gymnasium's Pendulum-v1, 200 steps).
+    /// A registered env: `pendulum` (gymnasium's Pendulum-v1, 200 steps) or
+    /// `quadruped` (mes-sim, with `[env.sim]` and `[env.task]`).
     pub name: String,
     /// Irrelevant inputs appended to the observation (section 5.2).
     #[serde(default)]
@@ -24,6 +27,38 @@ pub struct EnvSpec {
     /// layout, e.g. `theta_dot`, `random_3`); all of them when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub select: Option<Vec<String>>,
+    /// `quadruped` only: the simulator, PD loop, observation, randomisation,
+    /// pushes, faults, scene and curriculum (defaults when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sim: Option<QuadrupedConfig>,
+    /// `quadruped` only: the task; its paths are relative to the workspace root.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<TaskConfig>,
+}
+
+/// The workspace root, against which configs' relative paths resolve.
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+impl EnvSpec {
+    /// The simulator config with its URDF path resolved against the workspace root.
+    pub fn sim_config(&self) -> QuadrupedConfig {
+        let mut sim = self.sim.clone().unwrap_or_default();
+        if let Some(urdf) = &sim.urdf {
+            if urdf.is_relative() {
+                sim.urdf = Some(workspace_root().join(urdf));
+            }
+        }
+        sim
+    }
+
+    /// The quadruped env of this spec, before random inputs and selection.
+    pub fn quadruped(&self) -> Result<QuadrupedEnv> {
+        let task = self.task.as_ref().ok_or_else(|| anyhow!("field `env.task`: the quadruped env needs a task"))?;
+        let task = task.build(&workspace_root()).map_err(|e| anyhow!("field `env.task`: {e}"))?;
+        QuadrupedEnv::new(self.sim_config(), task).map_err(|e| anyhow!("field `env.sim`: {e}"))
+    }
 }
 
 /// An env that also publishes the names of its observation columns.
@@ -41,7 +76,7 @@ pub struct RunConfig {
     pub train: TrainConfig,
 }
 
-pub const ENVS: [&str; 1] = ["pendulum"];
+pub const ENVS: [&str; 2] = ["pendulum", "quadruped"];
 
 impl RunConfig {
     /// Reads and validates a run config.
@@ -60,10 +95,17 @@ impl RunConfig {
         if !ENVS.contains(&self.env.name.as_str()) {
             return Err(anyhow!("field `env.name` = {:?}: unknown env; known: {}", self.env.name, ENVS.join(", ")));
         }
+        if self.env.name != "quadruped" && (self.env.sim.is_some() || self.env.task.is_some()) {
+            return Err(anyhow!(
+                "fields `env.sim` and `env.task` belong to the quadruped env, not {:?}",
+                self.env.name
+            ));
+        }
         self.sac.validate()?;
         self.train.validate()?;
         // Building the env checks the selected names against its layout.
-        self.make_env().map_err(|e| anyhow!("field `env.select`: {e}"))?;
+        self.make_env()
+            .map_err(|e| if self.env.name == "quadruped" { e } else { anyhow!("field `env.select`: {e}") })?;
         Ok(())
     }
 
@@ -76,12 +118,13 @@ impl RunConfig {
     pub fn make_env(&self) -> Result<Box<dyn LayoutEnv>> {
         let base: Box<dyn LayoutEnv> = match self.env.name.as_str() {
             "pendulum" => Box::new(Pendulum::v1()),
+            "quadruped" => Box::new(self.env.quadruped()?),
             other => return Err(anyhow!("unknown env {other:?}")),
         };
         let env: Box<dyn LayoutEnv> =
             if self.env.random_inputs > 0 { Box::new(RandomInputs::new(base, self.env.random_inputs)?) } else { base };
         Ok(match &self.env.select {
-            Some(vars) => Box::new(SelectObs::new(env, vars)?),
+            Some(vars) => Box::new(SelectObs::new(env, vars).map_err(|e| anyhow!("field `env.select`: {e}"))?),
             None => env,
         })
     }
@@ -120,8 +163,19 @@ mod tests {
     #[test]
     fn shipped_configs_parse() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
-        for name in ["pendulum.toml", "pendulum-twinq.toml", "pendulum-mela.toml", "pendulum-moe.toml"] {
-            RunConfig::load(&dir.join(name)).unwrap();
+        for name in [
+            "pendulum.toml",
+            "pendulum-twinq.toml",
+            "pendulum-mela.toml",
+            "pendulum-moe.toml",
+            "locomotion/stand.toml",
+            "locomotion/gait_recovery.toml",
+            "locomotion/trot.toml",
+            "locomotion/robust.toml",
+        ] {
+            let config = RunConfig::load(&dir.join(name)).unwrap();
+            let back = RunConfig::parse(&config.to_toml(), Path::new(name)).unwrap();
+            assert_eq!(back, config, "{name} survives its resolved form");
         }
     }
 }

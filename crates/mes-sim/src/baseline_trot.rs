@@ -49,7 +49,7 @@ impl Default for TrotConfig {
             period_s: 0.5,
             duty: 0.5,
             swing_height: 0.08,
-            velocity: 0.4,
+            velocity: 0.5,
             height: 0.44,
             raibert_gain: 0.1,
             velocity_integral_gain: 0.2,

@@ -19,9 +19,9 @@ pub(crate) struct LinkStates {
 /// axis; its angular velocity adds `qdot` about the axis; its centre of mass
 /// moves with the parent at the joint anchor plus its own rotation about it.
 pub(crate) fn link_states(world: &World, state: &RobotState) -> LinkStates {
-    let pw = world.physics();
     let n = world.bodies.len();
-    let com = |link: usize| pw.bodies[world.bodies[link]].mass_properties().local_mprops.local_com;
+    // From the URDF: rapier computes a body's mass properties only in its first step.
+    let com = |link: usize| world.nominal_mass[link].local_com;
     let mut out =
         LinkStates { pose: vec![Pose::IDENTITY; n], linvel: vec![Vector::ZERO; n], angvel: vec![Vector::ZERO; n] };
     let b = world.base_link;

@@ -373,3 +373,80 @@ fn the_baseline_controller_trots_forward_for_twenty_seconds() {
     assert!(v >= 0.3, "forward velocity {v} m/s");
     assert!(m.roll_pitch.iter().all(|a| a.abs() < 0.2), "{:?}", m.roll_pitch);
 }
+
+fn world(joint_model: JointModel) -> World {
+    let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
+    World::new(&model, &PhysicsConfig { joint_model, ..PhysicsConfig::default() }, &Scene::Flat, 1.0 / 400.0).unwrap()
+}
+
+#[test]
+fn impulse_and_multibody_joints_agree_on_a_moving_reset() {
+    let mut s = state(Pose::translation(0.0, 0.0, 0.8), Vector::new(0.3, 0.0, 0.0));
+    s.base_angvel = Vector::new(0.2, 0.1, 0.0);
+    s.q = [0.1, 0.6, -1.2, -0.1, 0.8, -1.0, 0.0, 0.5, -1.4, 0.2, 0.7, -1.1];
+    s.qdot = [0.5, 4.0, -4.0, -0.5, 2.0, 1.0, 0.0, -3.0, 3.0, 1.0, 0.0, -2.0];
+    let mut qdot = [[0.0; 12]; 2];
+    for (k, model) in [JointModel::Impulse, JointModel::Multibody].into_iter().enumerate() {
+        let mut w = world(model);
+        w.set_state(&s);
+        let mut q = [0.0; 12];
+        w.joint_state(&mut q, &mut qdot[k]);
+        for i in 0..12 {
+            assert!((q[i] - s.q[i]).abs() < 1e-5 && (qdot[k][i] - s.qdot[i]).abs() < 1e-3, "{model:?} joint {i}");
+        }
+        w.step();
+        w.joint_state(&mut q, &mut qdot[k]);
+    }
+    for i in 0..12 {
+        assert!((qdot[0][i] - qdot[1][i]).abs() < 0.3, "joint {i}: impulse {} vs multibody {}", qdot[0][i], qdot[1][i]);
+    }
+}
+
+#[test]
+fn pushes_act_on_both_joint_models() {
+    for model in [JointModel::Impulse, JointModel::Multibody] {
+        let mut w = world(model);
+        w.set_state(&state(Pose::translation(0.0, 0.0, 2.0), Vector::ZERO));
+        w.push_base(Vector::new(30.0, 0.0, 0.0));
+        for _ in 0..5 {
+            w.apply_joint_torques(&[0.0; 12]);
+            w.step();
+        }
+        let (v, _) = w.base_velocity();
+        assert!(v.x > 0.5, "{model:?}: {v:?}");
+    }
+}
+
+#[test]
+fn feet_are_where_the_kinematics_put_them_right_after_a_reset() {
+    let mut env = stand_env(QuadrupedConfig::default());
+    env.reset(Some(0));
+    let model = env.model().clone();
+    let fk = kinematics::foot_positions_in_base(&model, env.nominal_q());
+    for (leg, p) in env.measurement().foot_pos.iter().enumerate() {
+        for k in 0..3 {
+            assert!((p[k] - fk[leg][k]).abs() < 1e-4, "leg {leg}: {p:?} vs {:?}", fk[leg]);
+        }
+    }
+}
+
+#[test]
+fn self_collision_is_flagged_for_overlapping_legs_only() {
+    let mut w = world(JointModel::Impulse);
+    // HAA 0.25 rad inwards on every leg (left legs inward is negative) stays clear;
+    // at 0.4 rad the left and right feet meet under the base.
+    let mut s = state(Pose::translation(0.0, 0.0, 1.0), Vector::ZERO);
+    s.q = [-0.25, 0.6, -1.2, 0.25, 0.6, -1.2, -0.25, 0.6, -1.2, 0.25, 0.6, -1.2];
+    w.set_state(&s);
+    w.step();
+    assert!(!w.contacts().self_collision, "the stance range must not self-collide");
+    // The left front and left hind feet meeting under the base (4 cm apart,
+    // 3 cm radius each).
+    let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
+    let (lf, lh) = (kinematics::LegGeometry::new(&model, 0).unwrap(), kinematics::LegGeometry::new(&model, 2).unwrap());
+    s.q[..3].copy_from_slice(&lf.inverse([0.02, 0.19, -0.35]));
+    s.q[6..9].copy_from_slice(&lh.inverse([-0.02, 0.19, -0.35]));
+    w.set_state(&s);
+    w.step();
+    assert!(w.contacts().self_collision, "crossed legs must be flagged");
+}

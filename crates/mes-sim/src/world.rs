@@ -105,7 +105,9 @@ pub struct World {
     feet: [ColliderHandle; 4],
     foot_link: [usize; 4],
     /// Nominal mass properties per link, which randomisation scales.
-    nominal_mass: Vec<MassProperties>,
+    pub(crate) nominal_mass: Vec<MassProperties>,
+    /// A base impulse (N s) to apply as a force over the next step.
+    pending_push: Option<Vector>,
     scene: SceneBuilt,
     friction: f64,
     dt: f64,
@@ -200,6 +202,7 @@ impl World {
             feet,
             foot_link,
             nominal_mass,
+            pending_push: None,
             scene,
             friction: physics.friction,
             dt,
@@ -247,6 +250,11 @@ impl World {
         for &b in &self.bodies {
             self.pw.bodies[b].reset_torques(true);
         }
+        let base = &mut self.pw.bodies[self.bodies[self.base_link]];
+        base.reset_forces(true);
+        if let Some(p) = self.pending_push.take() {
+            base.add_force(p / self.dt as Real, true);
+        }
         for (j, &t) in self.joints.iter().zip(tau) {
             let axis_world = self.pw.bodies[j.child].position().rotation * j.axis;
             let torque = axis_world * t as Real;
@@ -267,6 +275,11 @@ impl World {
 
     /// Base centre-of-mass linear (m/s) and angular (rad/s) velocity, world frame.
     pub fn base_velocity(&self) -> (Vector, Vector) {
+        if let Some((mb, _)) = self.joints[0].multibody.and_then(|h| self.pw.multibody_joints.get(h)) {
+            // The bodies' velocities lag the reduced coordinates by a substep.
+            let v = mb.generalized_velocity();
+            return (Vector::new(v[0], v[1], v[2]), Vector::new(v[3], v[4], v[5]));
+        }
         let b = &self.pw.bodies[self.bodies[self.base_link]];
         (b.linvel(), b.angvel())
     }
@@ -278,11 +291,16 @@ impl World {
 
     /// Foot sphere centres in the world, canonical leg order.
     pub fn foot_positions(&self) -> [Vector; 4] {
-        self.feet.map(|c| self.pw.colliders[c].position().translation)
+        // From the carrying link's pose: collider poses only update in a step,
+        // so right after `set_state` they are stale.
+        std::array::from_fn(|i| {
+            let local = self.pw.colliders[self.feet[i]].position_wrt_parent().expect("feet belong to links");
+            *self.pw.bodies[self.bodies[self.foot_link[i]]].position() * local.translation
+        })
     }
 
-    /// Contact force on each foot, N (the magnitude of the summed contact
-    /// impulses of the last step over dt).
+    /// Normal contact force on each foot, N (the magnitude of the summed
+    /// normal contact impulses of the last step over dt).
     pub fn foot_forces(&self, out: &mut [f64; 4]) {
         for (f, &foot) in out.iter_mut().zip(&self.feet) {
             let impulse: Vector = self.pw.narrow_phase.contact_pairs_with(foot).map(|p| p.total_impulse()).sum();
@@ -296,9 +314,7 @@ impl World {
         let mut out = ContactSummary::default();
         for (link, colliders) in self.colliders.iter().enumerate() {
             for &c in colliders {
-                if self.feet.contains(&c) {
-                    continue;
-                }
+                let is_foot = self.feet.contains(&c);
                 for pair in self.pw.narrow_phase.contact_pairs_with(c) {
                     let other = if pair.collider1 == c { pair.collider2 } else { pair.collider1 };
                     let penetrating = pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0));
@@ -306,6 +322,7 @@ impl World {
                         continue;
                     }
                     match self.pw.colliders.get(other).map(|o| o.user_data) {
+                        Some(0) | None if is_foot => {}
                         Some(0) | None => out.non_foot_links_on_scene |= 1 << link,
                         Some(_) => out.self_collision = true,
                     }
@@ -315,8 +332,7 @@ impl World {
         out
     }
 
-    /// Whether a foot's collider is in this summary's scene contacts: feet
-    /// are reported by [`World::foot_forces`] instead.
+    /// The links carrying the feet, canonical leg order.
     pub fn foot_links(&self) -> [usize; 4] {
         self.foot_link
     }
@@ -338,9 +354,12 @@ impl World {
         })
     }
 
-    /// Applies an impulse (N s, world frame) at the base's centre of mass.
+    /// Pushes the base's centre of mass with `impulse` (N s, world frame),
+    /// applied as a force over the next physics step: a velocity change set
+    /// on the body directly would be overwritten by a multibody's reduced
+    /// coordinates.
     pub fn push_base(&mut self, impulse: Vector) {
-        self.pw.bodies[self.bodies[self.base_link]].apply_impulse(impulse, true);
+        self.pending_push = Some(self.pending_push.unwrap_or(Vector::ZERO) + impulse);
     }
 
     /// Scales each link's nominal mass and inertia (per-link factors, e.g.
@@ -355,7 +374,8 @@ impl World {
         }
     }
 
-    /// Mass (kg) and principal inertia (kg m^2) of link `i` as simulated.
+    /// Mass (kg) and principal moments of inertia (kg m^2, in rapier's
+    /// sorted order, not the URDF's x, y, z) of link `i` as simulated.
     pub fn link_mass(&self, i: usize) -> (f64, [f64; 3]) {
         let m = &self.pw.bodies[self.bodies[i]].mass_properties().local_mprops;
         let p = m.principal_inertia();
