@@ -45,10 +45,10 @@ impl EnvSpec {
     /// The simulator config with its URDF path resolved against the workspace root.
     pub fn sim_config(&self) -> QuadrupedConfig {
         let mut sim = self.sim.clone().unwrap_or_default();
-        if let Some(urdf) = &sim.urdf {
-            if urdf.is_relative() {
-                sim.urdf = Some(workspace_root().join(urdf));
-            }
+        if let Some(urdf) = &sim.urdf
+            && urdf.is_relative()
+        {
+            sim.urdf = Some(workspace_root().join(urdf));
         }
         sim
     }

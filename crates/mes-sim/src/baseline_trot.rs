@@ -18,7 +18,9 @@ use crate::task::Measurement;
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrotConfig {
-    /// Gait cycle, s (typical 0.4 to 0.6).
+    /// Gait cycle, s (typical 0.4 to 0.6). A whole number of policy periods
+    /// (0.4 s = 10 at 25 Hz) makes every cycle sample the same phases, so the
+    /// gait and its recorded reference repeat exactly.
     pub period_s: f64,
     /// Fraction of the cycle a foot is on the ground (0.5 for a trot).
     pub duty: f64,
@@ -46,7 +48,7 @@ pub struct TrotConfig {
 impl Default for TrotConfig {
     fn default() -> Self {
         Self {
-            period_s: 0.5,
+            period_s: 0.4,
             duty: 0.5,
             swing_height: 0.08,
             velocity: 0.5,

@@ -262,10 +262,10 @@ impl QuadrupedConfig {
                 ("randomisation_scale", stage.randomisation_scale),
                 ("regularisation_scale", stage.regularisation_scale),
             ] {
-                if let Some(v) = v {
-                    if !(0.0..=1.0).contains(&v) {
-                        return Err(SimError::config(field(name), v, "must be in [0, 1]"));
-                    }
+                if let Some(v) = v
+                    && !(0.0..=1.0).contains(&v)
+                {
+                    return Err(SimError::config(field(name), v, "must be in [0, 1]"));
                 }
             }
         }

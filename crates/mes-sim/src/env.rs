@@ -243,17 +243,23 @@ impl QuadrupedEnv {
         m.lin_vel = raw.lin_vel;
         m.ang_vel = raw.ang_vel;
         m.gravity = raw.gravity;
-        self.world.joint_state(&mut m.q, &mut m.qdot);
-        m.torque = raw.torque;
+        // Joint velocities, torques and contact forces as the robot measures
+        // them: low-pass filtered (section 3.2.1). Unfiltered, the impulse
+        // solver's joint jitter (docs/PERFORMANCE.md) would dominate the
+        // velocity and contact terms of the rewards.
+        let f = self.sensors.filtered();
+        let mut qdot_raw = [0.0; NUM_JOINTS];
+        self.world.joint_state(&mut m.q, &mut qdot_raw);
+        m.qdot.copy_from_slice(self.control.observation().1);
+        m.torque.copy_from_slice(&f[sensors::TORQUE]);
         for (out, p) in m.foot_pos.iter_mut().zip(self.world.foot_positions()) {
             let r = inv * (p - t);
             *out = [r.x as f64, r.y as f64, r.z as f64];
         }
-        m.foot_force = raw.foot_force;
-        m.foot_contact = raw.foot_force.map(|f| f > CONTACT_FORCE_THRESHOLD);
+        m.foot_force.copy_from_slice(&f[sensors::FOOT_FORCE]);
+        m.foot_contact = m.foot_force.map(|f| f > CONTACT_FORCE_THRESHOLD);
         m.contacts = self.world.contacts();
 
-        let f = self.sensors.filtered();
         let (q, qdot) = self.control.observation();
         let cols = Columns {
             lin_vel: &f[sensors::LIN_VEL],

@@ -16,8 +16,9 @@ pub(crate) const TORQUE: std::ops::Range<usize> = 10..22;
 pub(crate) const FOOT_FORCE: std::ops::Range<usize> = 22..26;
 const CHANNELS: usize = 26;
 
-/// A foot is in contact when its force exceeds this, N.
-pub const CONTACT_FORCE_THRESHOLD: f64 = 1.0;
+/// A foot is in contact when its (filtered) normal force exceeds this, N: 2% of
+/// the load of one foot of the standing 30 kg robot.
+pub const CONTACT_FORCE_THRESHOLD: f64 = 5.0;
 
 /// The physical signals at one instant, unfiltered.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -10,7 +10,9 @@ use rand_chacha::ChaCha8Rng;
 use crate::model::QuadrupedModel;
 use crate::world::{ContactSummary, RobotState};
 
-/// The robot's true state after a policy step.
+/// The robot's state after a policy step: poses, base velocities and joint
+/// positions as simulated; joint velocities, torques and foot forces as
+/// measured, i.e. low-pass filtered like the observation (section 3.2.1).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Measurement {
     /// Time since the episode started, s.
@@ -29,13 +31,15 @@ pub struct Measurement {
     pub ang_vel: [f64; 3],
     /// Unit gravity vector in the body frame (`g^l`).
     pub gravity: [f64; 3],
-    /// Joint positions (rad), velocities (rad/s), applied torques (N m).
+    /// Joint positions (rad), velocities (rad/s, filtered), applied torques
+    /// (N m, filtered).
     pub q: [f64; 12],
     pub qdot: [f64; 12],
     pub torque: [f64; 12],
     /// Foot positions relative to the base, body frame, m.
     pub foot_pos: [[f64; 3]; 4],
-    /// Foot contact force magnitude, N, and contact state.
+    /// Foot normal contact force, N (filtered), and contact state (filtered
+    /// force above [`crate::CONTACT_FORCE_THRESHOLD`]).
     pub foot_force: [f64; 4],
     pub foot_contact: [bool; 4],
     /// Contacts other than the feet.

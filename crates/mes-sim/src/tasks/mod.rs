@@ -15,3 +15,6 @@ pub use robust::{FALLEN_HEIGHT, FALLEN_TILT, RobustLocomotion, is_fallen};
 pub use rsi::{Fallen, fallen_state, reference_state};
 pub use stand::Stand;
 pub use trot::{Trot, locomotion_terminated};
+
+#[cfg(test)]
+mod tests;

@@ -74,13 +74,14 @@ impl Task for RobustLocomotion {
     }
 
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
+        // The recovery reward's height target, needed whichever start is drawn.
+        self.recovery.prepare(ctx);
         if rng.random_bool(0.5) {
             let s = self.trot.reference_start(rng);
             self.start_time_s = self.trot.start_time_s();
             s
         } else {
             self.start_time_s = 0.0;
-            self.recovery.prepare(ctx);
             fallen_state(rng, ctx, Fallen::Prone)
         }
     }

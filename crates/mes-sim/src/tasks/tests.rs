@@ -1,0 +1,232 @@
+//! Acceptance tests of the locomotion tasks (issue 6).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use mes_env::Env;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+use crate::reference::Reference;
+use crate::{BaselineTrot, QuadrupedConfig, QuadrupedEnv, Task, TrotConfig, play};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn reward(name: &str) -> PathBuf {
+    root().join("configs/rewards").join(name)
+}
+
+fn reference() -> Arc<Reference> {
+    Arc::new(Reference::load(&root().join("assets/quadruped/trot_reference.csv")).unwrap())
+}
+
+fn tasks() -> Vec<Box<dyn crate::Task>> {
+    vec![
+        Box::new(Stand::new(&reward("stand.toml"), 0.2).unwrap()),
+        Box::new(GaitRecovery::new(&reward("gait_recovery.toml")).unwrap()),
+        Box::new(Trot::new(&reward("locomotion.toml"), reference()).unwrap()),
+        Box::new(
+            RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference()).unwrap(),
+        ),
+    ]
+}
+
+fn env(task: Box<dyn crate::Task>) -> QuadrupedEnv {
+    QuadrupedEnv::new(QuadrupedConfig { episode_s: 4.0, ..QuadrupedConfig::default() }, task).unwrap()
+}
+
+#[test]
+fn every_task_passes_check_env_and_keeps_rewards_in_bounds() {
+    for task in tasks() {
+        let name = task.name().to_owned();
+        let max = task.max_reward();
+        let mut e = env(task);
+        mes_env::check_env(&mut e, 3).unwrap_or_else(|err| panic!("{name}: {err}"));
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for episode in 0..3 {
+            e.reset(Some(episode));
+            for _ in 0..100 {
+                let a: Vec<f32> = (0..12).map(|_| rng.random_range(-1.0..=1.0)).collect();
+                let s = e.step(&a);
+                assert!((0.0..=max + 1e-9).contains(&s.reward), "{name}: reward {} outside [0, {max}]", s.reward);
+                let sum: f64 = s.info.reward_terms.iter().map(|(_, v)| v).sum();
+                assert!((sum - s.reward).abs() < 1e-9, "{name}: terms sum to {sum}, reward {}", s.reward);
+                assert_eq!(s.info.reward_terms.len(), e.task().term_names().len());
+                if s.terminated || s.truncated {
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// The mean imitation reward over its maximum, from `settle` steps after a
+/// reference start to 6 s (or the fall).
+fn imitation_score(seed: u64, settle: usize, act: &mut dyn FnMut(&QuadrupedEnv) -> Vec<f32>) -> f64 {
+    let trot = Trot::new(&reward("locomotion.toml"), reference()).unwrap();
+    let probe = trot.clone();
+    let mut e =
+        QuadrupedEnv::new(QuadrupedConfig { episode_s: 6.0, ..QuadrupedConfig::default() }, Box::new(trot)).unwrap();
+    let mut total = 0.0;
+    let mut n = 0;
+    for episode in 0..3 {
+        e.reset(Some(seed + episode));
+        for k in 0..150 {
+            let s = e.step(&act(&e));
+            let terms: Vec<f64> = s.info.reward_terms.iter().map(|(_, v)| *v).collect();
+            if k >= settle {
+                total += probe.imitation_fraction(&terms);
+                n += 1;
+            }
+            if s.terminated {
+                break;
+            }
+        }
+    }
+    total / n.max(1) as f64
+}
+
+#[test]
+fn replaying_the_reference_trot_scores_high_and_random_actions_low() {
+    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
+    let mut trot = BaselineTrot::new(&model, TrotConfig::default()).unwrap();
+    // 2 s to settle the controller's velocity integral after a reference start.
+    let replay = imitation_score(10, 50, &mut |e| {
+        if e.measurement().time_s == e.task().start_time_s() {
+            trot.reset();
+        }
+        trot.act(e)
+    });
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let random = imitation_score(10, 0, &mut |_| (0..12).map(|_| rng.random_range(-1.0..=1.0)).collect());
+    eprintln!("imitation score: reference replay {replay:.3}, random actions {random:.3}");
+    assert!(replay >= 0.9, "replaying the reference scores {replay} of the imitation maximum");
+    assert!(random < 0.6 * replay, "random actions score {random}, the reference {replay}");
+}
+
+#[test]
+fn gait_recovery_starts_prone_and_supine() {
+    let mut e = env(Box::new(GaitRecovery::new(&reward("gait_recovery.toml")).unwrap()));
+    let (mut prone, mut supine) = (0, 0);
+    for seed in 0..20 {
+        e.reset(Some(seed));
+        // The gravity vector in the body frame: (0, 0, -1) upright, (0, 0, 1) on the back.
+        let g = e.measurement().gravity[2];
+        if g < -0.99 {
+            prone += 1;
+        } else if g > 0.99 {
+            supine += 1;
+        } else {
+            panic!("seed {seed}: gravity z {g} is neither prone nor supine");
+        }
+        let h = e.measurement().base_pos[2];
+        assert!(h > 0.1 && h < 0.7, "seed {seed}: dropped from {h} m");
+    }
+    assert!(prone >= 5 && supine >= 5, "{prone} prone, {supine} supine");
+}
+
+#[test]
+fn scripted_falls_end_locomotion_episodes() {
+    let mut e = env(Box::new(Trot::new(&reward("locomotion.toml"), reference()).unwrap()));
+    e.reset(Some(0));
+    // Fold every leg: the base drops onto the ground.
+    let collapse: Vec<f32> = (0..12)
+        .map(|j| {
+            if j % 3 == 0 {
+                0.0
+            } else if j % 3 == 1 {
+                1.0
+            } else {
+                -1.0
+            }
+        })
+        .collect();
+    let mut ended = None;
+    for k in 0..100 {
+        if e.step(&collapse).terminated {
+            ended = Some(k);
+            break;
+        }
+    }
+    let k = ended.expect("a collapse must terminate the trot episode");
+    let m = e.measurement();
+    assert!(locomotion_terminated(m), "terminated at step {k} with {m:?}");
+    // The same fall does not end a gait-recovery episode: getting up is its job.
+    let mut e = env(Box::new(GaitRecovery::new(&reward("gait_recovery.toml")).unwrap()));
+    e.reset(Some(1));
+    for _ in 0..50 {
+        let s = e.step(&collapse);
+        assert!(!s.terminated || e.measurement().contacts.self_collision);
+    }
+}
+
+#[test]
+fn robust_locomotion_switches_reward_at_the_thresholds() {
+    let mut task =
+        RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference()).unwrap();
+    let split = task.term_names().iter().position(|n| n.starts_with("locomotion.")).unwrap();
+    let mut terms = vec![0.0; task.term_names().len()];
+    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
+    let ctx = crate::ResetContext {
+        model: &model,
+        nominal_q: &[0.0, 0.6, -1.2].repeat(4).try_into().unwrap(),
+        nominal_height: 0.44,
+    };
+    // Even a reference-frame start sets the recovery reward's targets.
+    let reference_start =
+        (0..100).find(|&seed| task.initial_state(&mut ChaCha8Rng::seed_from_u64(seed), &ctx).q[1] != 0.0);
+    assert!(reference_start.is_some());
+    let mut m = crate::Measurement { gravity: [0.0, 0.0, -1.0], ..Default::default() };
+    let mut active = |m: &crate::Measurement| {
+        let out = task.evaluate(m, &mut terms);
+        let (gr, loco) = terms.split_at(split);
+        assert!((gr.iter().sum::<f64>() + loco.iter().sum::<f64>() - out.reward).abs() < 1e-9);
+        match (gr.iter().any(|&t| t != 0.0), loco.iter().any(|&t| t != 0.0)) {
+            (true, false) => "recovery",
+            (false, true) => "locomotion",
+            other => panic!("both or neither reward active: {other:?}"),
+        }
+    };
+    m.base_pos[2] = 0.41;
+    assert_eq!(active(&m), "locomotion");
+    m.base_pos[2] = 0.39;
+    assert_eq!(active(&m), "recovery");
+    m.base_pos[2] = 0.45;
+    m.roll_pitch = [19f64.to_radians(), 0.0];
+    assert_eq!(active(&m), "locomotion");
+    m.roll_pitch = [21f64.to_radians(), 0.0];
+    assert_eq!(active(&m), "recovery");
+    m.roll_pitch = [0.0, -21f64.to_radians()];
+    assert_eq!(active(&m), "recovery");
+}
+
+#[test]
+fn the_baseline_plays_through_the_trot_task_from_reference_starts() {
+    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
+    let mut trot = BaselineTrot::new(&model, TrotConfig::default()).unwrap();
+    let mut e = env(Box::new(Trot::new(&reward("locomotion.toml"), reference()).unwrap()));
+    let (summary, _) = play(&mut e, 5, 3.5, &mut |e, _| trot.act(e));
+    assert!(!summary.fell && summary.forward_velocity_mean > 0.2, "{summary:?}");
+}
+
+#[test]
+fn task_configs_resolve_paths_and_reject_unknown_fields() {
+    let c: TaskConfig = toml::from_str(
+        "kind = \"trot\"\nreward = \"configs/rewards/locomotion.toml\"\nreference = \"assets/quadruped/trot_reference.csv\"",
+    )
+    .unwrap();
+    assert_eq!(c.build(&root()).unwrap().name(), "trot");
+    let err = toml::from_str::<TaskConfig>("kind = \"stand\"\nreward = \"x\"\nrewrd = \"y\"").unwrap_err().to_string();
+    assert!(err.contains("rewrd"), "{err}");
+    let c = TaskConfig::Trot {
+        reward: "configs/rewards/stand.toml".into(),
+        reference: "assets/quadruped/trot_reference.csv".into(),
+    };
+    let err = c.build(&root()).unwrap_err().to_string();
+    assert!(err.contains("imitation"), "{err}");
+    let c = TaskConfig::GaitRecovery { reward: "configs/rewards/missing.toml".into() };
+    assert!(c.build(&root()).unwrap_err().to_string().contains("missing.toml"));
+}
