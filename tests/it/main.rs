@@ -6,4 +6,5 @@ mod alloc;
 mod nn;
 mod pd;
 mod reward;
+mod sim;
 mod statesel;

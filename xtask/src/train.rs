@@ -131,3 +131,32 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn locomotion_configs_train_end_to_end() {
+        let root = crate::run_config::workspace_root();
+        for name in ["trot", "gait_recovery"] {
+            let mut config = RunConfig::load(&root.join(format!("configs/locomotion/{name}.toml"))).unwrap();
+            config.train.epochs = 1;
+            config.train.steps_per_epoch = 300;
+            config.train.eval_episodes = 1;
+            config.train.progress = false;
+            config.sac.learning_starts = 200;
+            config.sac.batch_size = 64;
+            let out = std::env::temp_dir().join(format!("mes-xtask-{name}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&out);
+            train_run(&config, &out, false).unwrap();
+            let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+            let header = log.lines().next().unwrap();
+            let prefix = if name == "trot" { "reward_locomotion.imitation.q" } else { "reward_gait_recovery.gravity" };
+            assert!(header.contains(prefix), "{name}: {header}");
+            assert_eq!(log.lines().count(), 2, "{name}: one epoch row");
+            assert!(out.join("checkpoints/latest").exists());
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+    }
+}
