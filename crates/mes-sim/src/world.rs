@@ -30,19 +30,25 @@ pub enum JointModel {
 
 /// The physics settings of a world.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct PhysicsConfig {
     pub joint_model: JointModel,
-    /// Solver substeps per physics step (`num_solver_iterations`); cost grows
-    /// about linearly. 1 to 8; 2 by default.
+    /// Solver substeps per physics step (`num_solver_iterations`), 1 to 8;
+    /// each re-integrates, so cost grows about linearly (2: +43%).
     pub substeps: usize,
+    /// Constraint-solver (PGS) iterations per substep
+    /// (`num_internal_pgs_iterations`), 1 to 16. With impulse joints at one
+    /// substep, 1 leaves the joints jittering (14.7 rad/s of joint-velocity
+    /// noise, 3 mm anchor drift while trotting); 3 costs 12% more and cuts
+    /// that to 5.3 rad/s and 1 mm (docs/PERFORMANCE.md).
+    pub pgs_iterations: usize,
     /// Nominal contact friction coefficient (Table 1: 0.7).
     pub friction: f64,
 }
 
 impl Default for PhysicsConfig {
     fn default() -> Self {
-        Self { joint_model: JointModel::Impulse, substeps: 1, friction: 0.7 }
+        Self { joint_model: JointModel::Impulse, substeps: 1, pgs_iterations: 3, friction: 0.7 }
     }
 }
 
@@ -50,6 +56,9 @@ impl PhysicsConfig {
     pub fn validate(&self) -> Result<(), SimError> {
         if !(1..=8).contains(&self.substeps) {
             return Err(SimError::config("physics.substeps", self.substeps, "must be in 1..=8"));
+        }
+        if !(1..=16).contains(&self.pgs_iterations) {
+            return Err(SimError::config("physics.pgs_iterations", self.pgs_iterations, "must be in 1..=16"));
         }
         if !(self.friction.is_finite() && (0.0..=5.0).contains(&self.friction)) {
             return Err(SimError::config("physics.friction", self.friction, "must be in [0, 5]"));
@@ -134,6 +143,7 @@ impl World {
         let mut pw = PhysicsWorld { gravity: Vector::new(0.0, 0.0, -9.81), ..PhysicsWorld::default() };
         pw.integration_parameters.dt = dt as Real;
         pw.integration_parameters.num_solver_iterations = physics.substeps;
+        pw.integration_parameters.num_internal_pgs_iterations = physics.pgs_iterations;
 
         let mut urdf = model.urdf_robot().clone();
         for (i, link) in urdf.links.iter_mut().enumerate() {

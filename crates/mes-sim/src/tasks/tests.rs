@@ -64,7 +64,7 @@ fn every_task_passes_check_env_and_keeps_rewards_in_bounds() {
 }
 
 /// The mean imitation reward over its maximum, from `settle` steps after a
-/// reference start to 6 s (or the fall).
+/// reference start to 8 s (or the fall).
 fn imitation_score(seed: u64, settle: usize, act: &mut dyn FnMut(&QuadrupedEnv) -> Vec<f32>) -> f64 {
     let trot = Trot::new(&reward("locomotion.toml"), reference()).unwrap();
     let probe = trot.clone();
@@ -74,7 +74,7 @@ fn imitation_score(seed: u64, settle: usize, act: &mut dyn FnMut(&QuadrupedEnv) 
     let mut n = 0;
     for episode in 0..3 {
         e.reset(Some(seed + episode));
-        for k in 0..150 {
+        for k in 0..200 {
             let s = e.step(&act(&e));
             let terms: Vec<f64> = s.info.reward_terms.iter().map(|(_, v)| *v).collect();
             if k >= settle {
@@ -93,8 +93,8 @@ fn imitation_score(seed: u64, settle: usize, act: &mut dyn FnMut(&QuadrupedEnv) 
 fn replaying_the_reference_trot_scores_high_and_random_actions_low() {
     let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
     let mut trot = BaselineTrot::new(&model, TrotConfig::default()).unwrap();
-    // 2 s to settle the controller's velocity integral after a reference start.
-    let replay = imitation_score(10, 50, &mut |e| {
+    // 3 s to settle the controller's velocity integral after a reference start.
+    let replay = imitation_score(10, 75, &mut |e| {
         if e.measurement().time_s == e.task().start_time_s() {
             trot.reset();
         }
