@@ -450,3 +450,36 @@ fn self_collision_is_flagged_for_overlapping_legs_only() {
     w.step();
     assert!(w.contacts().self_collision, "crossed legs must be flagged");
 }
+
+#[test]
+fn curriculum_stages_apply_by_epoch() {
+    let config = QuadrupedConfig {
+        randomisation: RandomisationConfig { preset: "testing".into(), ..RandomisationConfig::default() },
+        curriculum: vec![
+            CurriculumStage { from_epoch: 0, push_magnitude: None, randomisation_scale: Some(0.0), regularisation_scale: Some(0.0) },
+            CurriculumStage { from_epoch: 3, push_magnitude: Some([5.0, 5.0]), randomisation_scale: Some(1.0), regularisation_scale: Some(1.0) },
+        ],
+        ..QuadrupedConfig::default()
+    };
+    let mut env = stand_env(config);
+    let reg = |env: &mut QuadrupedEnv| {
+        env.reset(Some(0));
+        let s = env.step(&[0.3; 12]);
+        s.info.reward_terms.iter().filter(|(n, _)| n.contains("reg_")).map(|(_, v)| *v).sum::<f64>()
+    };
+    env.begin_epoch(1);
+    env.reset(Some(4));
+    assert_eq!(env.dynamics().friction, 0.7, "stage 0: nominal dynamics");
+    assert_eq!(reg(&mut env), 0.0, "stage 0: no regularisation reward");
+    env.begin_epoch(3);
+    env.reset(Some(4));
+    assert_ne!(env.dynamics().friction, 0.7, "stage 1: randomised");
+    assert_eq!(env.config().pushes.magnitude, [5.0, 5.0]);
+    assert!(reg(&mut env) > 0.0);
+    let mut bad = QuadrupedConfig::default();
+    bad.curriculum = vec![
+        CurriculumStage { from_epoch: 2, push_magnitude: None, randomisation_scale: None, regularisation_scale: None },
+        CurriculumStage { from_epoch: 1, push_magnitude: None, randomisation_scale: None, regularisation_scale: None },
+    ];
+    assert!(bad.validate().unwrap_err().to_string().contains("curriculum[1].from_epoch"));
+}
