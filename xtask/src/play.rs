@@ -168,19 +168,21 @@ fn gait_plot(trace: &[Measurement], summary: &PlaySummary, path: &Path) -> Resul
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(50)
-        .build_cartesian_2d(t0..t1, 0.0..4.0)?;
+        .build_cartesian_2d(t0..t1, -0.5..3.5)?;
     let legs = ["LF", "RF", "LH", "RH"];
     c.configure_mesh()
         .disable_mesh()
-        .y_labels(4)
-        .y_label_formatter(&|y: &f64| legs.get((*y - 0.5).round() as usize).map_or(String::new(), |s| s.to_string()))
+        .y_labels(5)
+        .y_label_formatter(&|y: &f64| {
+            if (y - y.round()).abs() < 1e-6 && *y >= 0.0 { legs.get(y.round() as usize).map_or(String::new(), |s| s.to_string()) } else { String::new() }
+        })
         .x_desc("time (s)")
         .draw()?;
     let dt = 1.0 / 25.0;
     for (leg, colour) in legs.iter().enumerate().map(|(i, _)| (i, Palette99::pick(i).to_rgba())) {
         c.draw_series(window.iter().filter(|m| m.foot_contact[leg]).map(|m| {
             let y = leg as f64;
-            Rectangle::new([(m.time_s - dt / 2.0, y + 0.15), (m.time_s + dt / 2.0, y + 0.85)], colour.filled())
+            Rectangle::new([(m.time_s - dt / 2.0, y - 0.35), (m.time_s + dt / 2.0, y + 0.35)], colour.filled())
         }))?;
     }
     let vmax = window.iter().map(|m| m.lin_vel[0].abs()).fold(0.5, f64::max) * 1.2;
