@@ -456,8 +456,18 @@ fn curriculum_stages_apply_by_epoch() {
     let config = QuadrupedConfig {
         randomisation: RandomisationConfig { preset: "testing".into(), ..RandomisationConfig::default() },
         curriculum: vec![
-            CurriculumStage { from_epoch: 0, push_magnitude: None, randomisation_scale: Some(0.0), regularisation_scale: Some(0.0) },
-            CurriculumStage { from_epoch: 3, push_magnitude: Some([5.0, 5.0]), randomisation_scale: Some(1.0), regularisation_scale: Some(1.0) },
+            CurriculumStage {
+                from_epoch: 0,
+                push_magnitude: None,
+                randomisation_scale: Some(0.0),
+                regularisation_scale: Some(0.0),
+            },
+            CurriculumStage {
+                from_epoch: 3,
+                push_magnitude: Some([5.0, 5.0]),
+                randomisation_scale: Some(1.0),
+                regularisation_scale: Some(1.0),
+            },
         ],
         ..QuadrupedConfig::default()
     };
@@ -476,10 +486,12 @@ fn curriculum_stages_apply_by_epoch() {
     assert_ne!(env.dynamics().friction, 0.7, "stage 1: randomised");
     assert_eq!(env.config().pushes.magnitude, [5.0, 5.0]);
     assert!(reg(&mut env) > 0.0);
-    let mut bad = QuadrupedConfig::default();
-    bad.curriculum = vec![
-        CurriculumStage { from_epoch: 2, push_magnitude: None, randomisation_scale: None, regularisation_scale: None },
-        CurriculumStage { from_epoch: 1, push_magnitude: None, randomisation_scale: None, regularisation_scale: None },
-    ];
+    let stage = |from_epoch| CurriculumStage {
+        from_epoch,
+        push_magnitude: None,
+        randomisation_scale: None,
+        regularisation_scale: None,
+    };
+    let bad = QuadrupedConfig { curriculum: vec![stage(2), stage(1)], ..QuadrupedConfig::default() };
     assert!(bad.validate().unwrap_err().to_string().contains("curriculum[1].from_epoch"));
 }
