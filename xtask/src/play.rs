@@ -174,7 +174,11 @@ fn gait_plot(trace: &[Measurement], summary: &PlaySummary, path: &Path) -> Resul
         .disable_mesh()
         .y_labels(5)
         .y_label_formatter(&|y: &f64| {
-            if (y - y.round()).abs() < 1e-6 && *y >= 0.0 { legs.get(y.round() as usize).map_or(String::new(), |s| s.to_string()) } else { String::new() }
+            if (y - y.round()).abs() < 1e-6 && *y >= 0.0 {
+                legs.get(y.round() as usize).map_or(String::new(), |s| s.to_string())
+            } else {
+                String::new()
+            }
         })
         .x_desc("time (s)")
         .draw()?;
