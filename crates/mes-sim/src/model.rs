@@ -58,6 +58,8 @@ pub struct QuadrupedModel {
     total_mass: f64,
     /// Per link: centre of mass (link frame, m), mass (kg), principal inertia (kg m^2).
     inertials: Vec<(Vector, Real, Vector)>,
+    /// Bounding box of the base link's collision shapes in its frame, m.
+    base_aabb: [Vector; 2],
 }
 
 impl QuadrupedModel {
@@ -165,6 +167,36 @@ impl QuadrupedModel {
                 l.name, l.inertial.mass.value
             )));
         }
+        let base = &urdf.links[robot.links[base_link].urdf_link_index];
+        let (mut lo, mut hi) = (Vector::splat(Real::INFINITY), Vector::splat(Real::NEG_INFINITY));
+        for c in &base.collision {
+            let o = urdf_pose(&c.origin);
+            // A rotated shape is bounded by its bounding sphere.
+            let half = match c.geometry {
+                urdf_rs::Geometry::Box { size } if o.rotation.angle_between(Rotation::IDENTITY) < 1e-6 => {
+                    Vector::new(size[0] as Real, size[1] as Real, size[2] as Real) / 2.0
+                }
+                urdf_rs::Geometry::Box { size } => {
+                    Vector::splat(Vector::new(size[0] as Real, size[1] as Real, size[2] as Real).length() / 2.0)
+                }
+                urdf_rs::Geometry::Sphere { radius } => Vector::splat(radius as Real),
+                urdf_rs::Geometry::Cylinder { radius, length } | urdf_rs::Geometry::Capsule { radius, length } => {
+                    Vector::splat((radius + length / 2.0) as Real)
+                }
+                _ => {
+                    return Err(model_err(format!(
+                        "link `{}`: base collisions must be boxes, spheres, cylinders or capsules",
+                        base.name
+                    )));
+                }
+            };
+            lo = lo.min(o.translation - half);
+            hi = hi.max(o.translation + half);
+        }
+        if base.collision.is_empty() {
+            return Err(model_err(format!("link `{}` (the base) has no collision shape", base.name)));
+        }
+        let base_aabb = [lo, hi];
         let mut inertials = Vec::with_capacity(robot.links.len());
         for l in &robot.links {
             let u = &urdf.links[l.urdf_link_index];
@@ -190,6 +222,7 @@ impl QuadrupedModel {
             foot_radius,
             total_mass,
             inertials,
+            base_aabb,
         })
     }
 
@@ -234,6 +267,12 @@ impl QuadrupedModel {
         &self.inertials
     }
 
+    /// Lowest and highest corner of the base link's collision shapes'
+    /// bounding box, in the base frame, m.
+    pub fn base_aabb(&self) -> [Vector; 2] {
+        self.base_aabb
+    }
+
     /// Sum of link masses, kg (30.4 for the shipped robot).
     pub fn total_mass(&self) -> f64 {
         self.total_mass
@@ -259,6 +298,8 @@ mod tests {
         assert!(m.joints().iter().all(|j| j.effort == 40.0));
         assert_eq!(m.foot_radius(), 0.03);
         assert_eq!(m.link_names()[m.base_link()], "base");
+        let [lo, hi] = m.base_aabb();
+        assert!((hi - lo - Vector::new(0.53, 0.27, 0.2)).length() < 1e-6, "{lo:?} {hi:?}");
     }
 
     #[test]

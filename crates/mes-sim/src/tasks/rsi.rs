@@ -17,12 +17,10 @@ pub enum Fallen {
     Supine,
 }
 
-/// Half extents of the base box, m (the shipped robot's 0.53 x 0.27 x 0.2).
-const BASE_HALF: [f32; 3] = [0.265, 0.135, 0.1];
-
 /// A fallen pose: random yaw, the base upright or upside down, joints drawn
 /// uniformly (HAA +-0.5, HFE -1.5..2.0, KFE -2.6..-0.3 rad), dropped from 2
-/// cm above the ground so nothing starts inside it.
+/// cm above the ground so nothing starts inside it (the base's collision
+/// box, knees and feet are checked).
 pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) -> RobotState {
     let q: [f64; 12] = std::array::from_fn(|i| match i % 3 {
         0 => rng.random_range(-0.5..=0.5),
@@ -32,10 +30,11 @@ pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) 
     let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
     let roll = if pose == Fallen::Supine { std::f32::consts::PI } else { 0.0 };
     let rotation = Rotation::from_rotation_z(yaw) * Rotation::from_rotation_x(roll);
-    let mut points = Vec::with_capacity(16);
+    let mut points = Vec::with_capacity(20);
+    let [lo, hi] = ctx.model.base_aabb();
     for corner in 0..8 {
-        let s = |bit: usize| if corner & (1 << bit) == 0 { -1.0 } else { 1.0 };
-        points.push(Vector::new(s(0) * BASE_HALF[0], s(1) * BASE_HALF[1], s(2) * BASE_HALF[2]));
+        let pick = |bit: usize, a: f32, b: f32| if corner & (1 << bit) == 0 { a } else { b };
+        points.push(Vector::new(pick(0, lo.x, hi.x), pick(1, lo.y, hi.y), pick(2, lo.z, hi.z)));
     }
     let r = ctx.model.foot_radius() as f32;
     for leg in 0..4 {
