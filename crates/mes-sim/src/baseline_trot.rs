@@ -38,7 +38,8 @@ pub struct TrotConfig {
     /// Leg-length change per rad of roll or pitch times the hip's distance
     /// from the centre, dimensionless.
     pub attitude_gain: f64,
-    /// Stride difference between sides per rad of heading error, m/rad.
+    /// Speed difference between the sides' stance feet per rad of heading
+    /// error, m/s per rad (the stride differs by this times the stance time).
     pub heading_gain: f64,
     /// How far ahead of the measurement the targets aim, s: the action
     /// filter and PD tracking lag.

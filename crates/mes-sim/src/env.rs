@@ -36,8 +36,10 @@ pub struct QuadrupedEnv {
     randomisation: Randomisation,
     /// The configured ranges, which curricula scale into `randomisation`.
     full_randomisation: Randomisation,
+    /// The configured push magnitudes, which curricula override.
+    configured_pushes: [f64; 2],
     faults: Faults,
-    rng: ChaCha8Rng,
+    rng: Streams,
     catalogue: ObsLayout,
     layout: ObsLayout,
     columns: Vec<usize>,
@@ -99,6 +101,7 @@ impl QuadrupedEnv {
         let max_steps = (config.episode_s * config.control.policy_hz).round().max(1.0) as usize;
         let terms = vec![0.0; task.term_names().len()];
         let links = model.link_names().len();
+        let configured_pushes = config.pushes.magnitude;
         Ok(Self {
             full: vec![0.0; catalogue.dim()],
             last_obs: vec![0.0; layout.dim()],
@@ -118,8 +121,9 @@ impl QuadrupedEnv {
             task,
             randomisation,
             full_randomisation: randomisation,
+            configured_pushes,
             faults,
-            rng: ChaCha8Rng::seed_from_u64(0),
+            rng: Streams::new(0),
             catalogue,
             layout,
             columns,
@@ -203,6 +207,7 @@ impl QuadrupedEnv {
         let pushes = crate::push::PushConfig { magnitude, ..self.config.pushes };
         pushes.validate()?;
         self.config.pushes = pushes;
+        self.configured_pushes = magnitude;
         Ok(())
     }
 
@@ -210,6 +215,7 @@ impl QuadrupedEnv {
     pub fn set_randomisation(&mut self, r: Randomisation) -> Result<(), SimError> {
         r.validate()?;
         self.randomisation = r;
+        self.full_randomisation = r;
         Ok(())
     }
 
@@ -220,7 +226,7 @@ impl QuadrupedEnv {
 
     fn schedule_push(&mut self) {
         self.next_push_s = if self.config.pushes.enabled() {
-            self.m.time_s - self.start_time_s + self.config.pushes.next_interval(&mut self.rng)
+            self.m.time_s - self.start_time_s + self.config.pushes.next_interval(&mut self.rng.pushes)
         } else {
             f64::INFINITY
         };
@@ -275,7 +281,7 @@ impl QuadrupedEnv {
             prev_action: &m.action,
         };
         cols.write(&mut self.full);
-        self.faults.apply_sensor(&mut self.full, &mut self.rng);
+        self.faults.apply_sensor(&mut self.full, &mut self.rng.sensor_faults);
     }
 
     fn observation(&mut self) -> Vec<f32> {
@@ -286,6 +292,7 @@ impl QuadrupedEnv {
 
     fn unstable_step(&mut self) -> Step {
         self.rebuild = true;
+        self.terms.fill(0.0);
         let info = Info { unstable: true, reward_terms: self.named_terms(), ..Info::default() };
         Step { obs: self.last_obs.clone(), reward: 0.0, terminated: true, truncated: false, info }
     }
@@ -317,7 +324,7 @@ impl Env for QuadrupedEnv {
 
     fn reset(&mut self, seed: Option<u64>) -> Vec<f32> {
         if let Some(seed) = seed {
-            self.rng = ChaCha8Rng::seed_from_u64(seed);
+            self.rng = Streams::new(seed);
         }
         // A fresh world per episode: rapier keeps contact caches, warm-start
         // impulses and island orderings across steps, so reusing one would make
@@ -328,16 +335,28 @@ impl Env for QuadrupedEnv {
         self.rebuild = false;
         let efforts: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.model.joints()[i].effort);
         let links = self.model.link_names().len();
-        self.dynamics = self.randomisation.sample(&mut self.rng, self.config.physics.friction, &efforts, links);
+        self.dynamics =
+            self.randomisation.sample(&mut self.rng.dynamics, self.config.physics.friction, &efforts, links);
         self.world.set_mass_scales(&self.dynamics.mass_scale, &self.dynamics.inertia_scale);
         self.world.set_friction(self.dynamics.friction);
         let joints = self.config.control.joints(&self.model, &self.dynamics.torque_limit);
         self.control =
             MultiRateLoop::new(&self.config.control.loop_config(), &joints).expect("validated at construction");
         let ctx = ResetContext { model: &self.model, nominal_q: &self.nominal_q, nominal_height: self.nominal_height };
-        let state = self.task.initial_state(&mut self.rng, &ctx);
+        // Reference starts may put two legs into each other: draw again (the
+        // last draw stands after 20 tries; its episode then ends at once).
+        let mut state = self.task.initial_state(&mut self.rng.task, &ctx);
+        for _ in 0..20 {
+            self.world.set_state(&state);
+            self.world.refresh_contacts();
+            if !self.world.contacts().self_collision {
+                break;
+            }
+            state = self.task.initial_state(&mut self.rng.task, &ctx);
+        }
         self.start_time_s = self.task.start_time_s();
         self.world.set_state(&state);
+        self.world.refresh_contacts();
         self.sensors.reset(&self.world);
         self.control.reset(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
         self.steps = 0;
@@ -351,18 +370,17 @@ impl Env for QuadrupedEnv {
     }
 
     fn begin_epoch(&mut self, epoch: usize) {
-        let Some(stage) = self.config.curriculum.iter().rev().find(|s| s.from_epoch <= epoch).cloned() else {
-            return;
-        };
-        if let Some(m) = stage.push_magnitude {
-            self.config.pushes.magnitude = m;
+        // From the configured values, every stage up to `epoch` in order, so a
+        // resumed run lands where an uninterrupted one is.
+        let (mut pushes, mut randomisation, mut regularisation) = (self.configured_pushes, 1.0, 1.0);
+        for stage in self.config.curriculum.iter().filter(|s| s.from_epoch <= epoch) {
+            pushes = stage.push_magnitude.unwrap_or(pushes);
+            randomisation = stage.randomisation_scale.unwrap_or(randomisation);
+            regularisation = stage.regularisation_scale.unwrap_or(regularisation);
         }
-        if let Some(s) = stage.randomisation_scale {
-            self.randomisation = self.full_randomisation.scaled(s);
-        }
-        if let Some(s) = stage.regularisation_scale {
-            self.task.set_regularisation_scale(s);
-        }
+        self.config.pushes.magnitude = pushes;
+        self.randomisation = self.full_randomisation.scaled(randomisation);
+        self.task.set_regularisation_scale(regularisation);
     }
 
     fn step(&mut self, action: &[f32]) -> Step {
@@ -373,11 +391,11 @@ impl Env for QuadrupedEnv {
         self.m.prev_action = self.m.action;
         let mut a: [f64; NUM_JOINTS] = std::array::from_fn(|i| (action[i] as f64).clamp(-1.0, 1.0));
         self.m.action = a;
-        self.faults.apply_actuator(&mut a, &mut self.rng);
+        self.faults.apply_actuator(&mut a, &mut self.rng.actuator_faults);
         self.applied = a;
         let targets: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.nominal_q[i] + self.scale[i] * a[i]);
         if self.m.time_s - self.start_time_s >= self.next_push_s {
-            let [x, y] = self.config.pushes.draw(&mut self.rng);
+            let [x, y] = self.config.pushes.draw(&mut self.rng.pushes);
             self.world.push_base(Vector::new(x as Real, y as Real, 0.0));
             self.schedule_push();
         }
@@ -413,4 +431,33 @@ pub(crate) fn nominal_height(model: &QuadrupedModel, q: &[f64; NUM_JOINTS]) -> f
     let feet = crate::kinematics::foot_positions_in_base(model, q);
     let lowest = feet.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
     -lowest + model.foot_radius()
+}
+
+/// One random stream per purpose, all from the reset seed: turning on a
+/// fault or pushes leaves the dynamics and starts of every episode as they
+/// were (section 5.5 compares policies on the same episodes).
+#[derive(Clone, Debug)]
+struct Streams {
+    dynamics: ChaCha8Rng,
+    task: ChaCha8Rng,
+    pushes: ChaCha8Rng,
+    sensor_faults: ChaCha8Rng,
+    actuator_faults: ChaCha8Rng,
+}
+
+impl Streams {
+    fn new(seed: u64) -> Self {
+        let stream = |k| {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            r.set_stream(k);
+            r
+        };
+        Self {
+            dynamics: stream(1),
+            task: stream(2),
+            pushes: stream(3),
+            sensor_faults: stream(4),
+            actuator_faults: stream(5),
+        }
+    }
 }

@@ -495,3 +495,32 @@ fn curriculum_stages_apply_by_epoch() {
     let bad = QuadrupedConfig { curriculum: vec![stage(2), stage(1)], ..QuadrupedConfig::default() };
     assert!(bad.validate().unwrap_err().to_string().contains("curriculum[1].from_epoch"));
 }
+
+#[test]
+fn a_resumed_curriculum_lands_where_an_uninterrupted_one_is() {
+    let stage = |from_epoch, push: Option<[f64; 2]>, reg| CurriculumStage {
+        from_epoch,
+        push_magnitude: push,
+        randomisation_scale: None,
+        regularisation_scale: reg,
+    };
+    let config = QuadrupedConfig {
+        pushes: PushConfig { magnitude: [1.0, 2.0], interval_s: [1.0, 2.0] },
+        curriculum: vec![
+            stage(0, Some([3.0, 4.0]), Some(0.5)),
+            stage(2, None, Some(1.0)),
+            stage(4, Some([7.0, 8.0]), None),
+        ],
+        ..QuadrupedConfig::default()
+    };
+    let mut straight = stand_env(config.clone());
+    for epoch in 0..4 {
+        straight.begin_epoch(epoch);
+    }
+    let mut resumed = stand_env(config);
+    resumed.begin_epoch(3);
+    assert_eq!(straight.config().pushes, resumed.config().pushes);
+    assert_eq!(resumed.config().pushes.magnitude, [3.0, 4.0], "stage 1 leaves the pushes of stage 0");
+    assert_eq!(straight.reset(Some(1)), resumed.reset(Some(1)));
+    assert_eq!(straight.step(&[0.2; 12]), resumed.step(&[0.2; 12]));
+}

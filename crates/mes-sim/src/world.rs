@@ -334,12 +334,19 @@ impl World {
                     match self.pw.colliders.get(other).map(|o| o.user_data) {
                         Some(0) | None if is_foot => {}
                         Some(0) | None => out.non_foot_links_on_scene |= 1 << link,
+                        // Links sharing a joint overlap by design; the physics
+                        // step skips them, `refresh_contacts` does not.
+                        Some(u) if self.adjacent(link, u as usize - 1) => {}
                         Some(_) => out.self_collision = true,
                     }
                 }
             }
         }
         out
+    }
+
+    fn adjacent(&self, a: usize, b: usize) -> bool {
+        self.joints.iter().any(|j| (j.parent_link, j.child_link) == (a, b) || (j.parent_link, j.child_link) == (b, a))
     }
 
     /// The links carrying the feet, canonical leg order.
@@ -420,6 +427,12 @@ impl World {
 
     pub(crate) fn physics_mut(&mut self) -> &mut PhysicsWorld {
         &mut self.pw
+    }
+
+    /// Updates contacts for the current poses without stepping (after
+    /// [`World::set_state`], for [`World::contacts`]).
+    pub fn refresh_contacts(&mut self) {
+        self.pw.detect_collisions(&(), &());
     }
 
     /// Places the robot in `state` (forward kinematics from the base).

@@ -26,8 +26,15 @@ pub enum TaskConfig {
     GaitRecovery { reward: PathBuf },
     /// Trot by imitating `reference` (r_loco, eqs. 12-13).
     Trot { reward: PathBuf, reference: PathBuf },
-    /// r_gr while fallen, r_loco otherwise (section 5.4.1).
-    RobustLocomotion { recovery_reward: PathBuf, locomotion_reward: PathBuf, reference: PathBuf },
+    /// r_gr while fallen, r_loco otherwise (section 5.4.1), each over its
+    /// maximum, r_gr times `recovery_scale` (default 0.5).
+    RobustLocomotion {
+        recovery_reward: PathBuf,
+        locomotion_reward: PathBuf,
+        reference: PathBuf,
+        #[serde(default = "default_recovery_scale")]
+        recovery_scale: f64,
+    },
 }
 
 impl TaskConfig {
@@ -38,9 +45,18 @@ impl TaskConfig {
             TaskConfig::Stand { reward, joint_noise } => Box::new(Stand::new(&at(reward), *joint_noise)?),
             TaskConfig::GaitRecovery { reward } => Box::new(GaitRecovery::new(&at(reward))?),
             TaskConfig::Trot { reward, reference: r } => Box::new(Trot::new(&at(reward), reference(r)?)?),
-            TaskConfig::RobustLocomotion { recovery_reward, locomotion_reward, reference: r } => {
-                Box::new(RobustLocomotion::new(&at(recovery_reward), &at(locomotion_reward), reference(r)?)?)
+            TaskConfig::RobustLocomotion { recovery_reward, locomotion_reward, reference: r, recovery_scale } => {
+                Box::new(RobustLocomotion::new(
+                    &at(recovery_reward),
+                    &at(locomotion_reward),
+                    reference(r)?,
+                    *recovery_scale,
+                )?)
             }
         })
     }
+}
+
+fn default_recovery_scale() -> f64 {
+    0.5
 }

@@ -26,8 +26,12 @@ pub fn is_fallen(m: &Measurement) -> bool {
 }
 
 /// Terms: every gait-recovery term, then every locomotion term; the
-/// inactive reward's terms are 0. RSI: prone poses or reference frames,
-/// even odds. Terminates on self-collision.
+/// inactive reward's terms are 0. Each reward is divided by its maximum and
+/// the recovery one also scaled by `recovery_scale` (this project's choice;
+/// the paper does not say): unscaled, r_gr (max 19) pays up to 4x a perfect
+/// r_loco step (max 4.3), so crouching just below 0.4 m would beat
+/// trotting. The step reward is thus in [0, 1]. RSI: prone poses or
+/// reference frames, even odds. Terminates on self-collision.
 #[derive(Clone, Debug)]
 pub struct RobustLocomotion {
     recovery: GaitRecovery,
@@ -35,15 +39,26 @@ pub struct RobustLocomotion {
     names: Vec<Arc<str>>,
     split: usize,
     start_time_s: f64,
+    recovery_scale: f64,
 }
 
 impl RobustLocomotion {
-    pub fn new(recovery_reward: &Path, locomotion_reward: &Path, reference: Arc<Reference>) -> Result<Self, SimError> {
+    /// `recovery_scale` in (0, 1]: the most a fallen step earns, relative to
+    /// a perfect locomotion step (0.5 by default in [`super::TaskConfig`]).
+    pub fn new(
+        recovery_reward: &Path,
+        locomotion_reward: &Path,
+        reference: Arc<Reference>,
+        recovery_scale: f64,
+    ) -> Result<Self, SimError> {
+        if !(recovery_scale.is_finite() && recovery_scale > 0.0 && recovery_scale <= 1.0) {
+            return Err(SimError::config("task.recovery_scale", recovery_scale, "must be in (0, 1]"));
+        }
         let recovery = GaitRecovery::new(recovery_reward)?;
         let trot = Trot::new(locomotion_reward, reference)?;
         let names: Vec<Arc<str>> = recovery.term_names().iter().chain(trot.term_names()).cloned().collect();
         let split = recovery.term_names().len();
-        Ok(Self { recovery, trot, names, split, start_time_s: 0.0 })
+        Ok(Self { recovery, trot, names, split, start_time_s: 0.0, recovery_scale })
     }
 }
 
@@ -57,7 +72,7 @@ impl Task for RobustLocomotion {
     }
 
     fn max_reward(&self) -> f64 {
-        self.recovery.max_reward().max(self.trot.max_reward())
+        1.0
     }
 
     fn start_time_s(&self) -> f64 {
@@ -89,8 +104,17 @@ impl Task for RobustLocomotion {
     fn evaluate(&mut self, m: &Measurement, terms: &mut [f64]) -> Outcome {
         terms.fill(0.0);
         let (recovery, loco) = terms.split_at_mut(self.split);
-        let reward =
-            if is_fallen(m) { self.recovery.evaluate(m, recovery).reward } else { self.trot.evaluate_reward(m, loco) };
+        let (terms, scale, reward) = if is_fallen(m) {
+            let scale = self.recovery_scale / self.recovery.max_reward();
+            let reward = self.recovery.evaluate(m, recovery).reward;
+            (recovery, scale, reward)
+        } else {
+            let scale = 1.0 / self.trot.max_reward();
+            let reward = self.trot.evaluate_reward(m, loco);
+            (loco, scale, reward)
+        };
+        terms.iter_mut().for_each(|t| *t *= scale);
+        let reward = reward * scale;
         Outcome { reward, terminated: m.contacts.self_collision }
     }
 }

@@ -17,39 +17,58 @@ pub enum Fallen {
     Supine,
 }
 
-/// A fallen pose: random yaw, the base upright or upside down, joints drawn
-/// uniformly (HAA +-0.5, HFE -1.5..2.0, KFE -2.6..-0.3 rad), dropped from 2
-/// cm above the ground so nothing starts inside it (the base's collision
-/// box, knees and feet are checked).
+/// A fallen pose: random yaw, the base upright (prone) or upside down
+/// (supine) and lying on the ground, joints drawn uniformly (HAA up to 0.5
+/// rad outwards and 0.25 rad inwards, where the thigh would enter the base;
+/// HFE -1.5..2.0, KFE -2.6..-0.3 rad). Of up to 50 draws it keeps the one
+/// whose legs reach least below the base (the first with none), so the
+/// robot lies on its belly or back; it is dropped from 3 cm above the ground.
 pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) -> RobotState {
-    let q: [f64; 12] = std::array::from_fn(|i| match i % 3 {
-        0 => rng.random_range(-0.5..=0.5),
-        1 => rng.random_range(-1.5..=2.0),
-        _ => rng.random_range(-2.6..=-0.3),
-    });
     let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
     let roll = if pose == Fallen::Supine { std::f32::consts::PI } else { 0.0 };
     let rotation = Rotation::from_rotation_z(yaw) * Rotation::from_rotation_x(roll);
-    let mut points = Vec::with_capacity(20);
     let [lo, hi] = ctx.model.base_aabb();
-    for corner in 0..8 {
-        let pick = |bit: usize, a: f32, b: f32| if corner & (1 << bit) == 0 { a } else { b };
-        points.push(Vector::new(pick(0, lo.x, hi.x), pick(1, lo.y, hi.y), pick(2, lo.z, hi.z)));
-    }
+    let corners: Vec<Vector> = (0..8)
+        .map(|corner| {
+            let pick = |bit: usize, a: f32, b: f32| if corner & (1 << bit) == 0 { a } else { b };
+            Vector::new(pick(0, lo.x, hi.x), pick(1, lo.y, hi.y), pick(2, lo.z, hi.z))
+        })
+        .collect();
+    let base_lowest = corners.iter().map(|p| (rotation * *p).z).fold(f32::INFINITY, f32::min);
     let r = ctx.model.foot_radius() as f32;
-    for leg in 0..4 {
-        if let Some(g) = LegGeometry::new(ctx.model, leg) {
-            let lq = [q[3 * leg], q[3 * leg + 1], q[3 * leg + 2]];
-            let [x, y, z] = g.knee(lq);
-            points.push(Vector::new(x as f32, y as f32, z as f32));
-            let [x, y, z] = g.forward(lq);
-            points.push(Vector::new(x as f32, y as f32, z as f32 - r));
-            points.push(Vector::new(x as f32, y as f32, z as f32 + r));
+    // The draw whose legs reach least below the base (ideally none).
+    let (mut q, mut lowest, mut below) = ([0.0; 12], f32::INFINITY, f32::INFINITY);
+    for _ in 0..50 {
+        let draw: [f64; 12] = std::array::from_fn(|i| {
+            let left = ctx.model.joints()[i - i % 3].origin.translation.y > 0.0;
+            match i % 3 {
+                // HAA: positive turns a left leg outwards, a right leg inwards.
+                0 if left => rng.random_range(-0.25..=0.5),
+                0 => rng.random_range(-0.5..=0.25),
+                1 => rng.random_range(-1.5..=2.0),
+                _ => rng.random_range(-2.6..=-0.3),
+            }
+        });
+        let mut legs_lowest = f32::INFINITY;
+        for leg in 0..4 {
+            if let Some(g) = LegGeometry::new(ctx.model, leg) {
+                let lq = [draw[3 * leg], draw[3 * leg + 1], draw[3 * leg + 2]];
+                let [x, y, z] = g.knee(lq);
+                legs_lowest = legs_lowest.min((rotation * Vector::new(x as f32, y as f32, z as f32)).z);
+                let [x, y, z] = g.forward(lq);
+                legs_lowest = legs_lowest.min((rotation * Vector::new(x as f32, y as f32, z as f32)).z - r);
+            }
+        }
+        let reach = (base_lowest - legs_lowest).max(0.0);
+        if reach < below {
+            (q, lowest, below) = (draw, base_lowest.min(legs_lowest), reach);
+        }
+        if reach == 0.0 {
+            break;
         }
     }
-    let lowest = points.iter().map(|p| (rotation * *p).z).fold(f32::INFINITY, f32::min);
     RobotState {
-        base_pose: Pose::from_parts(Vector::new(0.0, 0.0, -lowest + 0.02), rotation),
+        base_pose: Pose::from_parts(Vector::new(0.0, 0.0, -lowest + 0.03), rotation),
         base_linvel: Vector::ZERO,
         base_angvel: Vector::ZERO,
         q,

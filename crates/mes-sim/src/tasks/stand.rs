@@ -13,7 +13,8 @@ use crate::task::{Measurement, Outcome, ResetContext, Task};
 use crate::world::RobotState;
 
 /// Starts at the nominal stance with joints perturbed by up to
-/// `joint_noise` rad, 1 cm above the ground; terminates on self-collision.
+/// `joint_noise` rad, the lowest foot 1 cm above the ground; terminates on
+/// self-collision. The height target is the nominal stance's.
 #[derive(Clone, Debug)]
 pub struct Stand {
     reward: TaskReward,
@@ -51,11 +52,13 @@ impl Task for Stand {
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
         self.height = ctx.nominal_height;
         let noise = self.joint_noise;
-        let q = std::array::from_fn(|i| {
+        let q: [f64; 12] = std::array::from_fn(|i| {
             ctx.nominal_q[i] + if noise > 0.0 { rng.random_range(-noise..=noise) } else { 0.0 }
         });
+        // 1 cm above the ground for the perturbed legs, not the nominal ones.
+        let height = crate::env::nominal_height(ctx.model, &q);
         RobotState {
-            base_pose: Pose::translation(0.0, 0.0, (ctx.nominal_height + 0.01) as Real),
+            base_pose: Pose::translation(0.0, 0.0, (height + 0.01) as Real),
             base_linvel: Vector::ZERO,
             base_angvel: Vector::ZERO,
             q,

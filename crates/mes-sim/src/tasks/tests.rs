@@ -29,7 +29,7 @@ fn tasks() -> Vec<Box<dyn crate::Task>> {
         Box::new(GaitRecovery::new(&reward("gait_recovery.toml")).unwrap()),
         Box::new(Trot::new(&reward("locomotion.toml"), reference()).unwrap()),
         Box::new(
-            RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference()).unwrap(),
+            RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference(), 0.5).unwrap(),
         ),
     ]
 }
@@ -166,7 +166,7 @@ fn scripted_falls_end_locomotion_episodes() {
 #[test]
 fn robust_locomotion_switches_reward_at_the_thresholds() {
     let mut task =
-        RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference()).unwrap();
+        RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference(), 0.5).unwrap();
     let split = task.term_names().iter().position(|n| n.starts_with("locomotion.")).unwrap();
     let mut terms = vec![0.0; task.term_names().len()];
     let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
@@ -229,4 +229,94 @@ fn task_configs_resolve_paths_and_reject_unknown_fields() {
     assert!(err.contains("imitation"), "{err}");
     let c = TaskConfig::GaitRecovery { reward: "configs/rewards/missing.toml".into() };
     assert!(c.build(&root()).unwrap_err().to_string().contains("missing.toml"));
+}
+
+#[test]
+fn fallen_starts_lie_on_the_ground_free_of_self_collision() {
+    let mut e = env(Box::new(GaitRecovery::new(&reward("gait_recovery.toml")).unwrap()));
+    let mut ended_at_once = 0;
+    for seed in 0..30 {
+        e.reset(Some(seed));
+        let m = e.measurement();
+        assert!(!m.contacts.self_collision, "seed {seed}: starts in self-collision");
+        assert!(m.base_pos[2] < 0.3, "seed {seed}: base at {} m, standing on its legs", m.base_pos[2]);
+        // Holding the start pose, the robot settles; a leg folding under the
+        // weight into another within the first 40 ms is rare.
+        let hold = e.action_for_targets(&m.q).map(|a| a.clamp(-1.0, 1.0) as f32);
+        ended_at_once += e.step(&hold).terminated as usize;
+    }
+    assert!(ended_at_once <= 2, "{ended_at_once} of 30 fallen starts end at the first step");
+}
+
+#[test]
+fn perturbed_stand_starts_keep_the_feet_above_the_ground() {
+    let mut e = env(Box::new(Stand::new(&reward("stand.toml"), 0.2).unwrap()));
+    for seed in 0..20 {
+        e.reset(Some(seed));
+        let m = e.measurement();
+        let lowest = m.foot_pos.iter().map(|p| m.base_pos[2] + p[2]).fold(f64::INFINITY, f64::min);
+        assert!(lowest > e.model().foot_radius() - 1e-3, "seed {seed}: a foot centre at {lowest} m");
+    }
+}
+
+#[test]
+fn a_reference_start_is_in_phase_with_its_frame() {
+    let trot = Trot::new(&reward("locomotion.toml"), reference()).unwrap();
+    let probe = trot.clone();
+    let mut e = env(Box::new(trot));
+    for seed in 0..5 {
+        e.reset(Some(seed));
+        let m = e.measurement();
+        let period = probe.reference().period_s();
+        let f = probe.reference().at(m.time_s / period);
+        let angle = std::f64::consts::TAU * f.phase;
+        assert!((m.phase[0] - angle.sin()).abs() < 1e-9 && (m.phase[1] - angle.cos()).abs() < 1e-9);
+        for j in 0..12 {
+            assert!((m.q[j] - f.q[j]).abs() < 1e-4, "seed {seed}, joint {j}");
+        }
+        for j in 0..12 {
+            assert!((m.qdot[j] - f.qdot[j]).abs() < 1e-3, "seed {seed}, joint {j} velocity");
+        }
+    }
+}
+
+#[test]
+fn reference_and_fallen_starts_are_deterministic() {
+    let run = || {
+        let task =
+            RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference(), 0.5).unwrap();
+        let mut e = env(Box::new(task));
+        let mut out = Vec::new();
+        for seed in 0..4 {
+            out.push(e.reset(Some(seed)));
+            for k in 0..20 {
+                out.push(e.step(&[(k as f32 * 0.1).sin(); 12]).obs);
+            }
+        }
+        out
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn the_robust_reward_never_pays_more_fallen_than_a_perfect_trot() {
+    let task =
+        RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference(), 0.5).unwrap();
+    assert_eq!(task.max_reward(), 1.0);
+    let mut e = env(Box::new(task));
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for seed in 0..6 {
+        e.reset(Some(seed));
+        for _ in 0..40 {
+            let a: Vec<f32> = (0..12).map(|_| rng.random_range(-1.0..=1.0)).collect();
+            let s = e.step(&a);
+            if is_fallen(e.measurement()) {
+                assert!(s.reward <= 0.5 + 1e-9, "fallen step earns {}", s.reward);
+            }
+            assert!((0.0..=1.0).contains(&s.reward));
+            if s.terminated {
+                break;
+            }
+        }
+    }
 }
