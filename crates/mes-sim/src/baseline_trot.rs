@@ -182,3 +182,45 @@ impl BaselineTrot {
 fn wrap(a: f64) -> f64 {
     (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn feet(trot: &mut BaselineTrot, m: &Measurement) -> Vec<[f64; 3]> {
+        let q = trot.targets(m);
+        (0..4).map(|leg| trot.legs[leg].forward([q[3 * leg], q[3 * leg + 1], q[3 * leg + 2]])).collect()
+    }
+
+    #[test]
+    fn attitude_feedback_shortens_the_raised_side() {
+        let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
+        let config = TrotConfig { swing_height: 0.0, velocity: 0.0, ..TrotConfig::default() };
+        let mut trot = BaselineTrot::new(&model, config).unwrap();
+        let level = feet(&mut trot, &Measurement::default());
+        // Roll about +x lifts the left side (+y): left feet rise (shorter legs).
+        let rolled = feet(&mut trot, &Measurement { roll_pitch: [0.1, 0.0], ..Measurement::default() });
+        for (leg, (r, l)) in rolled.iter().zip(&level).enumerate() {
+            let left = trot.legs[leg].hip[1] > 0.0;
+            assert_eq!(r[2] > l[2], left, "leg {leg}: {} vs level {}", r[2], l[2]);
+        }
+        // Pitch about +y lowers the nose (+x): the raised hind legs shorten.
+        let pitched = feet(&mut trot, &Measurement { roll_pitch: [0.0, 0.1], ..Measurement::default() });
+        for (leg, (p, l)) in pitched.iter().zip(&level).enumerate() {
+            let hind = trot.legs[leg].hip[0] < 0.0;
+            assert_eq!(p[2] > l[2], hind, "leg {leg}: {} vs level {}", p[2], l[2]);
+        }
+    }
+
+    #[test]
+    fn diagonal_pairs_alternate() {
+        let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
+        let trot = BaselineTrot::new(&model, TrotConfig::default()).unwrap();
+        for k in 0..20 {
+            let c = trot.planned_contacts(k as f64 / 20.0);
+            assert_eq!(c[0], c[3], "LF and RH together");
+            assert_eq!(c[1], c[2], "RF and LH together");
+            assert_ne!(c[0], c[1], "the pairs alternate at duty 0.5");
+        }
+    }
+}
