@@ -8,8 +8,11 @@
 //!   policy / 400 Hz PD loop of mes-pd, the state catalogue of Figure 3
 //!   ([`catalogue::VARS`]), dynamics randomisation (Table 1), pushes, sensor
 //!   and actuator faults, all from a [`QuadrupedConfig`].
-//! - [`tasks`]: the skills (stand, ...).
-//! - [`BaselineTrot`]: the model-based trotting controller, reference and baseline.
+//! - [`tasks`]: the skills of section 5.3.1 (stand, gait recovery, trot by
+//!   imitation, robust locomotion) and their TOML form.
+//! - [`BaselineTrot`]: the model-based trotting controller, whose gait cycle
+//!   is the imitation [`Reference`] and the baseline of section 6.1; [`play`]
+//!   runs it (or a policy) for a while.
 
 mod baseline_trot;
 pub mod catalogue;
