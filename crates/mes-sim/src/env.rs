@@ -28,8 +28,8 @@ pub struct QuadrupedEnv {
     config: QuadrupedConfig,
     model: Arc<QuadrupedModel>,
     world: World,
-    /// The world's state is unusable (it exploded): rebuild at reset.
-    rebuild: bool,
+    /// The episode ended unstable: every step until the next reset is terminal.
+    dead: bool,
     control: MultiRateLoop,
     sensors: Sensors,
     task: Box<dyn Task>,
@@ -115,7 +115,7 @@ impl QuadrupedEnv {
             config,
             model,
             world,
-            rebuild: false,
+            dead: false,
             control,
             sensors,
             task,
@@ -291,7 +291,7 @@ impl QuadrupedEnv {
     }
 
     fn unstable_step(&mut self) -> Step {
-        self.rebuild = true;
+        self.dead = true;
         self.terms.fill(0.0);
         let info = Info { unstable: true, reward_terms: self.named_terms(), ..Info::default() };
         Step { obs: self.last_obs.clone(), reward: 0.0, terminated: true, truncated: false, info }
@@ -332,7 +332,7 @@ impl Env for QuadrupedEnv {
         let dt = 1.0 / self.config.control.pd_hz;
         self.world = World::new(&self.model, &self.config.physics, &self.config.scene, dt)
             .expect("the same config built this world before");
-        self.rebuild = false;
+        self.dead = false;
         let efforts: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.model.joints()[i].effort);
         let links = self.model.link_names().len();
         self.dynamics =
@@ -385,7 +385,7 @@ impl Env for QuadrupedEnv {
 
     fn step(&mut self, action: &[f32]) -> Step {
         assert_eq!(action.len(), NUM_JOINTS, "action length");
-        if self.rebuild || action.iter().any(|a| !a.is_finite()) {
+        if self.dead || action.iter().any(|a| !a.is_finite()) {
             return self.unstable_step();
         }
         self.m.prev_action = self.m.action;

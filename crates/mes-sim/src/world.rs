@@ -349,11 +349,6 @@ impl World {
         self.joints.iter().any(|j| (j.parent_link, j.child_link) == (a, b) || (j.parent_link, j.child_link) == (b, a))
     }
 
-    /// The links carrying the feet, canonical leg order.
-    pub fn foot_links(&self) -> [usize; 4] {
-        self.foot_link
-    }
-
     /// A non-finite or runaway state: any body beyond 1 km, faster than
     /// 100 m/s or spinning faster than 500 rad/s, or a joint faster than
     /// 100 rad/s (8x the actuators' 12 rad/s).
