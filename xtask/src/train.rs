@@ -21,6 +21,9 @@ pub struct TrainArgs {
     /// Overrides `train.epochs`.
     #[arg(long)]
     epochs: Option<usize>,
+    /// Overrides `train.threads` (results do not depend on it).
+    #[arg(long)]
+    threads: Option<usize>,
     /// Continue the run in this directory from its latest checkpoint.
     #[arg(long, conflicts_with_all = ["config", "seed", "out"])]
     resume: Option<PathBuf>,
@@ -37,6 +40,10 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             if let Some(e) = args.epochs {
                 config.train.epochs = e;
             }
+            if let Some(t) = args.threads {
+                config.train.threads = t;
+            }
+            config.validate().with_context(|| format!("{} with the command-line overrides", path.display()))?;
             (config, dir.clone(), true)
         }
         None => {
@@ -47,6 +54,9 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             }
             if let Some(e) = args.epochs {
                 config.train.epochs = e;
+            }
+            if let Some(t) = args.threads {
+                config.train.threads = t;
             }
             config.validate().with_context(|| format!("{} with the command-line overrides", path.display()))?;
             let stem = path.file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());

@@ -57,6 +57,10 @@ pub struct AdamState<T = f32> {
 }
 
 /// Adam over a fixed list of parameters (a [`crate::Module`]'s `params()`).
+/// Parameter tensors at least this long are updated in two halves on the
+/// two lanes of [`crate::join`] when the thread count is above one.
+const SPLIT_MIN_LEN: usize = 8192;
+
 #[derive(Clone, Debug)]
 pub struct Adam<T = f32> {
     config: AdamConfig,
@@ -128,9 +132,20 @@ impl<T: Scalar> Adam<T> {
         let step_size = T::from_f64(c.lr / (1.0 - c.beta1.powi(t)));
         let bias2_sqrt = T::from_f64((1.0 - c.beta2.powi(t)).sqrt());
         let (b1, b2, eps, clip) = (T::from_f64(c.beta1), T::from_f64(c.beta2), T::from_f64(c.eps), T::from_f64(clip));
+        let c = [clip, b1, b2, step_size, bias2_sqrt, eps];
+        let parallel = crate::threads() > 1;
         for (i, p) in params.into_iter().enumerate() {
+            let (p, g) = (p.data_mut(), grads[i].data());
             let (m, v) = (self.state.m[i].data_mut(), self.state.v[i].data_mut());
-            T::adam_update(p.data_mut(), grads[i].data(), m, v, [clip, b1, b2, step_size, bias2_sqrt, eps]);
+            if parallel && p.len() >= SPLIT_MIN_LEN {
+                // Element-wise, so halves on two lanes give the same bits.
+                let h = p.len() / 32 * 16;
+                let ((p0, p1), (g0, g1)) = (p.split_at_mut(h), g.split_at(h));
+                let ((m0, m1), (v0, v1)) = (m.split_at_mut(h), v.split_at_mut(h));
+                crate::join(|| T::adam_update(p0, g0, m0, v0, c), || T::adam_update(p1, g1, m1, v1, c));
+            } else {
+                T::adam_update(p, g, m, v, c);
+            }
         }
         Ok(norm)
     }

@@ -14,6 +14,7 @@ mod adam;
 mod augment;
 mod behaviour;
 mod error;
+mod fork;
 mod graph;
 mod init;
 mod io;
@@ -33,6 +34,7 @@ pub use adam::{Adam, AdamConfig, AdamState};
 pub use augment::AugmentSpec;
 pub use behaviour::{BehaviourNet, GateWorkspace, MultiExpertConfig};
 pub use error::NnError;
+pub use fork::join;
 pub use graph::{Graph, Var};
 pub use init::{Rng, seeded_rng, uniform};
 pub use io::{

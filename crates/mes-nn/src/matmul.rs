@@ -1,9 +1,12 @@
 //! Matrix products through faer, with a process-wide thread setting.
 //!
-//! faer parallelises with rayon; threads only pay for large products, so a
-//! product runs on several threads only when the thread count is above one
-//! *and* it has at least [`PARALLEL_MIN_FLOPS`] multiply-adds. Batch-1 paths
-//! therefore always stay single-threaded.
+//! With the thread count above one, a product of at least [`SPLIT_MIN_MACS`]
+//! multiply-adds is cut into two halves (rows of the result, or columns
+//! when it has few rows) that run on the two lanes of [`crate::join`]; one
+//! of at least [`PARALLEL_MIN_FLOPS`] goes to faer's rayon-parallel product
+//! on all threads. Each output element is computed by the same kernel
+//! over the same inner dimension either way, so results do not depend on
+//! the thread count (tested below). Batch-1 paths stay single-threaded.
 
 use std::num::NonZeroUsize;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -22,6 +25,10 @@ static THREADS: AtomicUsize = AtomicUsize::new(1);
 /// independent tapes instead.
 pub const PARALLEL_MIN_FLOPS: usize = 1 << 26;
 
+/// Products with fewer multiply-adds than this stay whole: below about
+/// 64x64x128 the fork costs more than the half it saves.
+pub const SPLIT_MIN_MACS: usize = 1 << 19;
+
 /// Sets how many threads large matrix products may use (1 = sequential, the default).
 pub fn set_threads(threads: usize) {
     THREADS.store(threads.max(1), Ordering::Relaxed);
@@ -32,13 +39,29 @@ pub fn threads() -> usize {
     THREADS.load(Ordering::Relaxed)
 }
 
-fn par_for(macs: usize) -> Par {
+/// How a product of `macs` multiply-adds runs.
+enum Plan {
+    Whole(Par),
+    Halves,
+}
+
+fn plan_for(macs: usize, m: usize, n: usize) -> Plan {
     let t = threads();
     if t > 1 && macs >= PARALLEL_MIN_FLOPS {
-        Par::Rayon(NonZeroUsize::new(t).unwrap_or(NonZeroUsize::MIN))
+        Plan::Whole(Par::Rayon(NonZeroUsize::new(t).unwrap_or(NonZeroUsize::MIN)))
+    } else if t > 1 && macs >= SPLIT_MIN_MACS && m.max(n) >= 32 {
+        Plan::Halves
     } else {
-        Par::Seq
+        Plan::Whole(Par::Seq)
     }
+}
+
+/// Where to cut `len` in two: near the middle, on a multiple of 16 (one
+/// AVX-512 register of f32) so both halves keep whole kernel tiles. (Four
+/// pieces taken from a shared counter, so a faster lane could take three,
+/// measured no faster: 4.5-5.2 ms against 4.4-5.3 ms for `twinq_t2`.)
+fn cut(len: usize) -> usize {
+    (len / 32).max(1) * 16
 }
 
 /// A matrix operand, possibly transposed (a view, never a copy).
@@ -69,10 +92,32 @@ pub(crate) fn matmul<T: Scalar>(dst: &mut Tensor<T>, a: Operand<'_, T>, b: Opera
         b.nrows(),
         b.ncols()
     );
-    let k = a.ncols();
-    let dst = MatMut::from_row_major_slice_mut(dst.data_mut(), m, n);
+    let plan = plan_for(m * n * a.ncols(), m, n);
+    run(MatMut::from_row_major_slice_mut(dst.data_mut(), m, n), a, b, accumulate, plan);
+}
+
+fn run<T: Scalar>(dst: MatMut<'_, T>, a: MatRef<'_, T>, b: MatRef<'_, T>, accumulate: bool, plan: Plan) {
+    let (m, n) = (dst.nrows(), dst.ncols());
     let accum = if accumulate { Accum::Add } else { Accum::Replace };
-    faer::linalg::matmul::matmul(dst, accum, a, b, T::ONE, par_for(m * n * k));
+    match plan {
+        Plan::Whole(par) => product(dst, accum, a, b, par),
+        Plan::Halves if m >= n => {
+            let h = cut(m);
+            let (top, bottom) = dst.split_at_row_mut(h);
+            let (a_top, a_bottom) = a.split_at_row(h);
+            crate::join(|| product(top, accum, a_top, b, Par::Seq), || product(bottom, accum, a_bottom, b, Par::Seq));
+        }
+        Plan::Halves => {
+            let h = cut(n);
+            let (left, right) = dst.split_at_col_mut(h);
+            let (b_left, b_right) = b.split_at_col(h);
+            crate::join(|| product(left, accum, a, b_left, Par::Seq), || product(right, accum, a, b_right, Par::Seq));
+        }
+    }
+}
+
+fn product<T: Scalar>(dst: MatMut<'_, T>, accum: Accum, a: MatRef<'_, T>, b: MatRef<'_, T>, par: Par) {
+    faer::linalg::matmul::matmul(dst, accum, a, b, T::ONE, par);
     clear_upper_vector_state();
 }
 
@@ -94,4 +139,44 @@ fn clear_upper_vector_state() {
 #[target_feature(enable = "avx")]
 unsafe fn zero_upper() {
     std::arch::x86_64::_mm256_zeroupper();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{seeded_rng, uniform};
+
+    /// Halves give the very bits of the whole product, for the shapes of
+    /// SAC's batch-256 update (forward, data and weight gradients, the
+    /// transposed views they use, accumulation).
+    #[test]
+    fn halves_equal_the_whole_product_bit_for_bit() {
+        let mut rng = seeded_rng(3);
+        for &(m, k, n) in &[
+            (256, 48, 256),
+            (256, 256, 256),
+            (256, 256, 24),
+            (48, 256, 256),
+            (60, 256, 256),
+            (256, 256, 60),
+            (33, 300, 70),
+        ] {
+            let a: Tensor<f32> = uniform(m, k, -1.0, 1.0, &mut rng);
+            let at: Tensor<f32> = uniform(k, m, -1.0, 1.0, &mut rng);
+            let b: Tensor<f32> = uniform(k, n, -1.0, 1.0, &mut rng);
+            let start: Tensor<f32> = uniform(m, n, -1.0, 1.0, &mut rng);
+            for (lhs, accumulate) in [(Operand::Plain(&a), false), (Operand::Transposed(&at), true)] {
+                let mut whole = start.clone();
+                let mut halves = start.clone();
+                for (dst, plan) in [(&mut whole, Plan::Whole(Par::Seq)), (&mut halves, Plan::Halves)] {
+                    let dst = MatMut::from_row_major_slice_mut(dst.data_mut(), m, n);
+                    run(dst, lhs.view(), Operand::Plain(&b).view(), accumulate, plan);
+                }
+                assert!(
+                    whole.data().iter().zip(halves.data()).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{m}x{k}x{n}, accumulate {accumulate}"
+                );
+            }
+        }
+    }
 }

@@ -40,13 +40,28 @@ pub fn polyak_update<T: Scalar, M: Module<T>>(target: &mut M, source: &M, tau: T
     let dst = target.params_mut();
     assert_eq!(src.len(), dst.len(), "polyak_update: parameter lists differ");
     let keep = T::ONE - tau;
+    let blend = |d: &mut [T], s: &[T]| {
+        for (di, &si) in d.iter_mut().zip(s) {
+            *di = keep * *di + tau * si;
+        }
+    };
+    let parallel = crate::threads() > 1;
     for (d, s) in dst.into_iter().zip(src) {
         assert_eq!(d.shape(), s.shape(), "polyak_update: shapes differ");
-        for (di, &si) in d.data_mut().iter_mut().zip(s.data()) {
-            *di = keep * *di + tau * si;
+        let (d, s) = (d.data_mut(), s.data());
+        if parallel && d.len() >= POLYAK_SPLIT_MIN_LEN {
+            // Element-wise, so halves on two lanes give the same bits.
+            let h = d.len() / 32 * 16;
+            let ((d0, d1), (s0, s1)) = (d.split_at_mut(h), s.split_at(h));
+            crate::join(|| blend(d0, s0), || blend(d1, s1));
+        } else {
+            blend(d, s);
         }
     }
 }
+
+/// Tensors at least this long are blended in two halves on two lanes.
+const POLYAK_SPLIT_MIN_LEN: usize = 8192;
 
 #[cfg(test)]
 mod tests {

@@ -136,7 +136,17 @@ impl<T: Scalar> Tensor<T> {
 
     /// Sum of squares of all elements, accumulated in f64.
     pub fn sum_squares(&self) -> f64 {
-        self.data.iter().map(|x| x.to_f64() * x.to_f64()).sum()
+        // Eight running sums, so the loop is not one long dependency chain
+        // of f64 additions (4 cycles each) and vectorises.
+        let mut acc = [0.0f64; 8];
+        let chunks = self.data.chunks_exact(8);
+        let tail: f64 = chunks.remainder().iter().map(|x| x.to_f64() * x.to_f64()).sum();
+        for c in chunks {
+            for (a, x) in acc.iter_mut().zip(c) {
+                *a += x.to_f64() * x.to_f64();
+            }
+        }
+        acc.iter().sum::<f64>() + tail
     }
 
     /// `self * other` (matrix product), allocating the result.

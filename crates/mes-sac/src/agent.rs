@@ -220,16 +220,24 @@ impl Sac {
                     let y = bootstrap(batch, gamma, &value_of(pool_b, v_target, &batch.next_obs));
                     critic_grads(pool_b, qs, batch, &y)
                 };
-                rayon::join(policy, critic)
+                mes_nn::join(policy, critic)
             } else {
                 let y = bootstrap(batch, gamma, &value_of(&mut self.pool, v_target, &batch.next_obs));
                 let out = policy_grads(&mut self.pool, actor, qs, batch, args);
                 (out.map(|out| (out, 0.0)), critic_grads(&mut self.pool, qs, batch, &y))
             };
-            let (out, v_loss) = policy?;
+            let (mut out, v_loss) = policy?;
             stats.pi_loss = out.record(&mut stats);
             self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
-            stats.q_loss = self.critic_apply(critic)?;
+            let grads = std::mem::take(&mut out.grads);
+            let q_home = if parallel {
+                give_back(&mut self.side[0], grads);
+                Home::SideB
+            } else {
+                give_back(&mut self.pool, grads);
+                Home::Main
+            };
+            stats.q_loss = self.critic_apply(critic, q_home)?;
             stats.v_loss = if parallel {
                 v_loss
             } else {
@@ -253,7 +261,7 @@ impl Sac {
             } else {
                 critic_grads(&mut self.pool, qs, batch, &y)
             };
-            stats.q_loss = self.critic_apply(critic)?;
+            stats.q_loss = self.critic_apply(critic, if parallel { Home::PerCritic } else { Home::Main })?;
             let qs = (&self.q1, &self.q2);
             let out = if parallel {
                 split::policy_grads(&mut self.pool, &mut self.side, &self.actor, qs, batch, args)?
@@ -262,6 +270,7 @@ impl Sac {
             };
             stats.pi_loss = out.record(&mut stats);
             self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
+            give_back(&mut self.pool, out.grads);
         }
 
         // Temperature (eq. 4): d/d log(alpha) of -log(alpha) (log pi + H) is -(log pi + H).
@@ -280,13 +289,42 @@ impl Sac {
         Ok(stats)
     }
 
-    /// Steps both critics with their gradients; returns the loss.
-    fn critic_apply(&mut self, critic: Result<(f64, Vec<Tensor>), SacError>) -> Result<f64, SacError> {
-        let (loss, grads) = critic?;
+    /// Steps both critics with their gradients, then returns the gradient
+    /// buffers to the pools they came from; returns the loss.
+    fn critic_apply(&mut self, critic: Result<(f64, Vec<Tensor>), SacError>, home: Home) -> Result<f64, SacError> {
+        let (loss, mut grads) = critic?;
         finite("q_loss", loss, self.updates)?;
         let params: Vec<&mut Tensor> = self.q1.params_mut().into_iter().chain(self.q2.params_mut()).collect();
         self.q_opt.step(params, &grads)?;
+        match home {
+            Home::Main => give_back(&mut self.pool, grads),
+            Home::SideB => give_back(&mut self.side[1], grads),
+            Home::PerCritic => {
+                let q2_grads = grads.split_off(self.q1.params().len());
+                give_back(&mut self.side[0], grads);
+                give_back(&mut self.side[1], q2_grads);
+            }
+        }
         Ok(loss)
+    }
+}
+
+/// The pool a batch of gradients was taken from.
+#[derive(Clone, Copy, Debug)]
+enum Home {
+    Main,
+    /// The second side tape (the V variant's critic branch).
+    SideB,
+    /// Q1's from the first side tape, Q2's from the second (twin-Q split).
+    PerCritic,
+}
+
+/// Returns gradient buffers to a pool once an optimiser has used them: the
+/// next update's backward takes them again instead of fresh pages (which
+/// cost 137 page faults an update on one thread before).
+fn give_back(pool: &mut TensorPool, grads: Vec<Tensor>) {
+    for g in grads {
+        pool.recycle(g);
     }
 }
 
@@ -393,6 +431,7 @@ fn value_step(
     *pool = g.into_pool();
     finite("v_loss", loss, update)?;
     opt.step(v.params_mut(), &grads)?;
+    give_back(pool, grads);
     Ok(loss)
 }
 

@@ -156,7 +156,9 @@ pub struct TrainConfig {
     pub checkpoint_replay: bool,
     /// Draw a progress bar on the terminal.
     pub progress: bool,
-    /// Threads for large matrix products (see `mes_nn::set_threads`).
+    /// Threads of the update (`mes_nn::set_threads`, `Sac::set_threads`):
+    /// 1, or 2 and more for two lanes. Results are bit-identical either
+    /// way; use 1 when several runs share the cores.
     pub threads: usize,
 }
 
@@ -171,7 +173,7 @@ impl Default for TrainConfig {
             checkpoint_every: 1,
             checkpoint_replay: true,
             progress: true,
-            threads: 1,
+            threads: 2,
         }
     }
 }

@@ -69,19 +69,46 @@ impl<T: Scalar> UnaryKind<T> {
 /// `out = f(x)` element-wise. Each kind calls this with its own closure,
 /// so the loop is monomorphised per kind and vectorises (a `match` per
 /// element would not).
+/// Long tensors are done in two halves on the two lanes of [`crate::join`]
+/// when the thread count is above one (element-wise: the same bits).
 #[inline]
-fn map_into<T: Scalar>(out: &mut [T], x: &[T], f: impl Fn(T) -> T) {
-    for (o, &xi) in out.iter_mut().zip(x) {
-        *o = f(xi);
+fn map_into<T: Scalar>(out: &mut [T], x: &[T], f: impl Fn(T) -> T + Sync) {
+    let run = |out: &mut [T], x: &[T]| {
+        for (o, &xi) in out.iter_mut().zip(x) {
+            *o = f(xi);
+        }
+    };
+    match halves(out.len()) {
+        Some(h) => {
+            let ((o0, o1), (x0, x1)) = (out.split_at_mut(h), x.split_at(h));
+            crate::join(|| run(o0, x0), || run(o1, x1));
+        }
+        None => run(out, x),
     }
 }
 
 /// `s += g * f(x, y)` element-wise, monomorphised per kind as [`map_into`].
 #[inline]
-fn accumulate_into<T: Scalar>(s: &mut [T], x: &[T], y: &[T], g: &[T], f: impl Fn(T, T) -> T) {
-    for (((si, &xi), &yi), &gi) in s.iter_mut().zip(x).zip(y).zip(g) {
-        *si += gi * f(xi, yi);
+fn accumulate_into<T: Scalar>(s: &mut [T], x: &[T], y: &[T], g: &[T], f: impl Fn(T, T) -> T + Sync) {
+    let run = |s: &mut [T], x: &[T], y: &[T], g: &[T]| {
+        for (((si, &xi), &yi), &gi) in s.iter_mut().zip(x).zip(y).zip(g) {
+            *si += gi * f(xi, yi);
+        }
+    };
+    match halves(s.len()) {
+        Some(h) => {
+            let ((s0, s1), (x0, x1)) = (s.split_at_mut(h), x.split_at(h));
+            let ((y0, y1), (g0, g1)) = (y.split_at(h), g.split_at(h));
+            crate::join(|| run(s0, x0, y0, g0), || run(s1, x1, y1, g1));
+        }
+        None => run(s, x, y, g),
     }
+}
+
+/// Where to cut an element-wise pass over `len` values in two, if at all
+/// (below 32k values the fork costs more than half the pass).
+fn halves(len: usize) -> Option<usize> {
+    (len >= 1 << 15 && crate::threads() > 1).then(|| len / 32 * 16)
 }
 
 impl<T: Scalar> Graph<'_, T> {

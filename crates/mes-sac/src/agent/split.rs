@@ -1,11 +1,13 @@
 //! The update's two-thread paths. Each cuts a one-thread tape where its
 //! twin critics branch off into separate tapes that run under
-//! [`rayon::join`], and repeats the one-thread tape's operations in the
+//! [`mes_nn::join`], and repeats the one-thread tape's operations in the
 //! same order, so every value and gradient is bit-identical to it.
 //!
 //! A tape that continues another one's backward pass takes the gradient
 //! `G` that reached a cut node `z` as the extra loss term `sum(z * G)`,
 //! whose backward gives `z` exactly `G` (times one).
+
+use std::cell::OnceCell;
 
 use mes_nn::{Graph, Mlp, Module, Network, Tensor, TensorPool, Var};
 
@@ -40,7 +42,7 @@ pub(super) fn soft_q_of(
     let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
     let sa = g.concat(&[x, s.action]);
     let sa_value = g.value(sa);
-    let (q1, q2) = rayon::join(|| frozen_forward(pool_a, t1, sa_value), || frozen_forward(pool_b, t2, sa_value));
+    let (q1, q2) = mes_nn::join(|| frozen_forward(pool_a, t1, sa_value), || frozen_forward(pool_b, t2, sa_value));
     let (q1, q2) = (g.input(q1), g.input(q2));
     let q = g.minimum(q1, q2);
     let ent = g.scale(s.log_prob, args.alpha);
@@ -70,7 +72,7 @@ pub(super) fn critic_grads(
     batch: &Batch,
     y: &Tensor,
 ) -> Result<(f64, Vec<Tensor>), SacError> {
-    let (r1, r2) = rayon::join(|| one_critic(pool_a, q1, batch, y), || one_critic(pool_b, q2, batch, y));
+    let (r1, r2) = mes_nn::join(|| one_critic(pool_a, q1, batch, y), || one_critic(pool_b, q2, batch, y));
     let ((l1, mut grads), (l2, g2)) = (r1?, r2?);
     grads.extend(g2);
     Ok((f64::from(l1 + l2), grads))
@@ -116,6 +118,11 @@ pub(super) fn policy_grads(
     batch: &Batch,
     args: PolicyArgs<'_>,
 ) -> Result<PolicyOut, SacError> {
+    // The gradients at z come from the branch tapes' pools; the actor's
+    // tape borrows them, so they go back where they came from afterwards
+    // (handed over, they would pile up in `pool` and be missing from the
+    // branch pools on every update).
+    let gz_store = OnceCell::new();
     let mut g = Graph::with_pool(std::mem::take(pool));
     let pa = g.params(actor.params());
     let x = g.constant(&batch.obs);
@@ -127,24 +134,29 @@ pub(super) fn policy_grads(
 
     let (gz1, gz2, q_min, tail) = {
         let (zv1, zv2) = (g.value(z1), g.value(z2));
-        let (b1, b2) = rayon::join(|| Branch::forward(pool_a, q1, zv1), || Branch::forward(pool_b, q2, zv2));
+        let (b1, b2) = mes_nn::join(|| Branch::forward(pool_a, q1, zv1), || Branch::forward(pool_b, q2, zv2));
         let (d_out, q_min, tail) = loss_of_outputs(&g, &s, (b1.g.value(b1.out), b2.g.value(b2.out)), batch, args)?;
         let [d1, d2] = d_out;
-        let (gz1, gz2) = rayon::join(|| b1.backward(pool_a, d1), || b2.backward(pool_b, d2));
+        let (gz1, gz2) = mes_nn::join(|| b1.backward(pool_a, d1), || b2.backward(pool_b, d2));
         (gz1?, gz2?, q_min, tail)
     };
 
     let q = g.input(q_min);
     let pl = policy_tail(&mut g, &s, q, &inputs);
     let mut total = pl.loss;
+    let (gz1, gz2) = gz_store.get_or_init(|| (gz1, gz2));
     for (z, gz) in [(z1, gz1), (z2, gz2)] {
-        let gz = g.input(gz);
+        let gz = g.constant(gz);
         let term = g.mul(z, gz);
         let term = g.sum(term);
         total = g.add(total, term);
     }
     let result = g.backward(total).map(|()| g.take_grads(&pa));
     *pool = g.into_pool();
+    if let Some((gz1, gz2)) = gz_store.into_inner() {
+        pool_a.recycle(gz1);
+        pool_b.recycle(gz2);
+    }
     Ok(PolicyOut { grads: result?, ..tail })
 }
 

@@ -1,4 +1,6 @@
-//! The two-thread update computes exactly what the one-thread update does.
+//! The two-thread update computes exactly what the one-thread update does:
+//! split tapes (`Sac::threads`) and halved products, Adam and Polyak steps
+//! and element-wise passes (`mes_nn::set_threads`).
 
 use mes_nn::{Module, Tensor, seeded_rng, uniform};
 
@@ -44,8 +46,12 @@ fn run(variant: Variant, smoothness: f64, threads: usize) -> (Vec<u32>, Vec<Stri
     let mut rng = seeded_rng(3);
     let mut sac = Sac::new(config, OBS, ACT, &mut rng).unwrap();
     sac.threads = threads;
+    // Process-wide: a test beside this one may reset it, which only makes
+    // part of a two-thread run sequential; it cannot make this test fail.
+    mes_nn::set_threads(threads);
     let b = batch(if smoothness > 0.0 { ACT } else { 0 });
     let stats = (0..3).map(|_| format!("{:?}", sac.update(&b, &mut rng).unwrap())).collect();
+    mes_nn::set_threads(1);
     (fingerprint(&sac), stats)
 }
 
@@ -65,4 +71,27 @@ fn two_threads_give_the_one_thread_result_bit_for_bit() {
             );
         }
     }
+}
+
+/// The two-thread update hands tensors from the critics' tapes to the
+/// actor's; the pools stay bounded all the same (they once grew by four
+/// buffers an update, and memory with them).
+#[test]
+fn the_tape_pools_stay_bounded_over_many_updates() {
+    let mut rng = seeded_rng(3);
+    let config = SacConfig { variant: Variant::TwinQ, hidden: vec![16, 16], ..SacConfig::default() };
+    let mut sac = Sac::new(config, OBS, ACT, &mut rng).unwrap();
+    sac.threads = 2;
+    let b = batch(0);
+    for _ in 0..200 {
+        sac.update(&b, &mut rng).unwrap();
+    }
+    let cap = mes_nn::TensorPool::<f32>::MAX_FREE;
+    assert!(
+        sac.pool.len() <= cap && sac.side.iter().all(|p| p.len() <= cap),
+        "{} {:?}",
+        sac.pool.len(),
+        sac.side.iter().map(mes_nn::TensorPool::len).collect::<Vec<_>>()
+    );
+    assert!(sac.pool.len() > 100, "the main pool should have reached its cap here: {}", sac.pool.len());
 }
