@@ -2,6 +2,7 @@
 //! always builds this in release mode.
 
 mod bench;
+mod pipeline;
 mod play;
 mod plot;
 mod run_config;
@@ -23,6 +24,8 @@ struct Cli {
 enum Command {
     /// Run the criterion benches of every crate and print a table of medians.
     Bench(bench::BenchArgs),
+    /// The two-stage MES pipeline: train the experts, then the behaviour network with them; resumes.
+    Pipeline(pipeline::PipelineArgs),
     /// Train a SAC agent from a run config, or resume a run.
     Train(train::TrainArgs),
     /// Evaluate a trained policy deterministically; prints one JSON line.
@@ -42,6 +45,7 @@ enum Command {
 fn main() -> Result<()> {
     match Cli::parse().command {
         Command::Bench(args) => bench::run(&args),
+        Command::Pipeline(args) => pipeline::run(&args),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
         Command::Plot(args) => plot::run(&args),

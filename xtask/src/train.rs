@@ -93,18 +93,22 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
 
 /// Trains (or resumes) one run into `out` and prints its JSON summary.
 pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
-    let trainer = train_run(&config, out, resume)?;
+    train_run(&config, out, resume)?;
+    println!("{}", run_summary(out)?);
+    Ok(())
+}
+
+/// The one-line summary of a run directory, from its last logged epoch.
+pub fn run_summary(out: &Path) -> Result<serde_json::Value> {
     let last = last_row(out)?;
-    let summary = serde_json::json!({
+    Ok(serde_json::json!({
         "out": out.display().to_string(),
-        "epochs": trainer.epoch(),
+        "epochs": last.get("epoch"),
         "env_steps": last.get("env_steps"),
         "wall_s": last.get("wall_s"),
         "eval_return_mean": last.get("eval_return_mean"),
         "eval_return_std": last.get("eval_return_std"),
-    });
-    println!("{summary}");
-    Ok(())
+    }))
 }
 
 /// The last row of `OUT/log.jsonl` (the same whether this process trained

@@ -123,6 +123,45 @@ impl Sac {
         &self.config
     }
 
+    /// Replaces the actor before the first update (MES stage 2, see
+    /// [`crate::synthesise`]); its optimiser starts afresh. The actor must
+    /// be of `config.actor`'s kind and map the observation to `2 dim(A)`.
+    pub fn set_actor(&mut self, actor: PolicyNet) -> Result<(), SacError> {
+        if self.updates > 0 {
+            return Err(SacError::Env(format!(
+                "the actor can only be replaced before training ({} updates done)",
+                self.updates
+            )));
+        }
+        let kind_matches = matches!(
+            (&actor, self.config.actor),
+            (PolicyNet::Mlp(_), crate::ActorKind::Mlp)
+                | (PolicyNet::Mela(_), crate::ActorKind::Mela { .. })
+                | (PolicyNet::Moe(_), crate::ActorKind::Moe { .. })
+        );
+        if !kind_matches {
+            return Err(crate::error::config_error(
+                "sac.actor",
+                format!("{:?}", self.config.actor),
+                &format!("the given actor is `{}`", actor.kind()),
+            ));
+        }
+        if actor.input_dim() != self.obs_dim || actor.output_dim() != 2 * self.act_dim {
+            return Err(SacError::Env(format!(
+                "the actor maps {} inputs to {} outputs; the env needs {} to {} (mean and log-std per action)",
+                actor.input_dim(),
+                actor.output_dim(),
+                self.obs_dim,
+                2 * self.act_dim
+            )));
+        }
+        let adam = self.actor_opt.config().clone();
+        self.actor_opt = Adam::new(adam, &actor.params())?;
+        self.ws = PolicyWorkspace::new(&actor);
+        self.actor = actor;
+        Ok(())
+    }
+
     pub fn actor(&self) -> &PolicyNet {
         &self.actor
     }

@@ -7,6 +7,8 @@
 //!   loss (eq. 5).
 //! - [`ReplayBuffer`], [`Trainer`] (epochs, warm-up, evaluation, logs,
 //!   checkpoints that resume bit-identically).
+//! - [`synthesise`]: stage 2 of MES, pre-trained experts and a behaviour
+//!   network as one MELA or MoE actor ([`Trainer::set_actor`] trains it).
 
 mod agent;
 mod checkpoint;
@@ -17,6 +19,7 @@ mod log;
 mod losses;
 mod policy;
 mod replay;
+mod synthesis;
 mod trainer;
 
 pub use agent::{Sac, UpdateStats};
@@ -27,6 +30,7 @@ pub use log::{EpochLog, EpochRow};
 pub use losses::{PolicyInputs, PolicyLoss, critic_loss, policy_loss, twin_q, value_loss};
 pub use policy::{PolicyNet, PolicyWorkspace, Sample, forward_one, sample};
 pub use replay::{Batch, ReplayBuffer};
+pub use synthesis::{ExpertPolicy, SynthesisConfig, synthesise};
 pub use trainer::{RewardHook, Trainer, eval_seed, mean_std};
 
 #[cfg(test)]

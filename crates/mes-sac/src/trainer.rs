@@ -15,7 +15,7 @@ use rand::RngExt;
 
 use crate::eval::{evaluate_policy, scale_action};
 use crate::log::{EpochLog, EpochRow};
-use crate::{ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats};
+use crate::{PolicyNet, ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats};
 
 /// An extra reward term computed from a transition (e.g. a diversity
 /// discriminator), added to the env's reward and logged under its name.
@@ -108,8 +108,22 @@ impl Trainer {
         config_toml: String,
     ) -> Result<Self, SacError> {
         let mut t = Self::new(sac, train, env, eval_env, out, config_toml)?;
-        crate::checkpoint::restore(&mut t, &out.join("checkpoints"))?;
+        t.restore()?;
         Ok(t)
+    }
+
+    /// Loads the latest checkpoint of the run directory into this trainer,
+    /// whose networks must have the checkpoint's shapes.
+    pub fn restore(&mut self) -> Result<(), SacError> {
+        let dir = self.out.join("checkpoints");
+        crate::checkpoint::restore(self, &dir)
+    }
+
+    /// Replaces the seeded actor before the first epoch: MES stage 2 starts
+    /// from pre-trained experts under a behaviour network ([`crate::synthesise`]).
+    /// To resume such a run, set the same actor, then [`Trainer::restore`].
+    pub fn set_actor(&mut self, actor: PolicyNet) -> Result<(), SacError> {
+        self.sac.set_actor(actor)
     }
 
     pub fn set_reward_hook(&mut self, hook: Box<dyn RewardHook>) {

@@ -1,0 +1,434 @@
+//! `cargo xtask pipeline`: the two-stage MES pipeline (section 4.1).
+//!
+//! Stage 1 trains each expert with SAC on its own task and observation
+//! (or reuses a finished run); stage 2 embeds the experts' actors, grown
+//! to one shape (eq. 16), in a MELA (eq. 15) or MoE (eq. 17) actor under
+//! a fresh behaviour network and trains it with SAC on the stage-2 task.
+//! Every stage is a normal run directory: an interrupted pipeline resumes
+//! each stage from its last checkpoint. Finally every expert alone and the
+//! synthesised policy are evaluated on the stage-2 task.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use mes_env::Catalogue;
+use mes_nn::seeded_rng;
+use mes_sac::{
+    ActorKind, ExpertPolicy, PolicyNet, SynthesisConfig, Trainer, eval_seed, evaluate_policy, load_actor, mean_std,
+    synthesise,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::run_config::{RunConfig, workspace_root};
+use crate::train::{run_summary, train_run};
+
+/// A pipeline file (`configs/pipeline/*.toml`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineConfig {
+    /// The stage-1 experts, in the order the behaviour network weighs them.
+    pub expert: Vec<ExpertSpec>,
+    pub stage2: Stage2Spec,
+    /// Named run lengths; `quick` is the default.
+    pub profile: BTreeMap<String, Profile>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExpertSpec {
+    pub name: String,
+    /// The expert's run config, relative to the workspace root.
+    pub config: PathBuf,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage2Spec {
+    /// The stage-2 run config (its task and observation; `sac.actor` is set here).
+    pub config: PathBuf,
+    /// `mela` (blend parameters, eq. 15) or `moe` (blend actions, eq. 17).
+    pub blend: String,
+    /// The behaviour state `s^B`, as observation variable names; all when absent.
+    #[serde(default)]
+    pub gate_vars: Option<Vec<String>>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    pub expert_epochs: usize,
+    pub stage2_epochs: usize,
+    /// Overrides `train.steps_per_epoch` of every stage.
+    #[serde(default)]
+    pub steps_per_epoch: Option<usize>,
+    /// Overrides `train.eval_episodes` of every stage.
+    #[serde(default)]
+    pub eval_episodes: Option<usize>,
+}
+
+impl PipelineConfig {
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let config: Self = toml::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        config.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        Ok(config)
+    }
+
+    fn validate(&self) -> Result<()> {
+        if self.expert.is_empty() {
+            bail!("field `expert`: the pipeline needs at least one expert");
+        }
+        let mut names: Vec<&str> = self.expert.iter().map(|e| e.name.as_str()).collect();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            bail!("field `expert.name` = {:?}: two experts share the name", w[0]);
+        }
+        if let Some(e) = self.expert.iter().find(|e| e.name.is_empty() || e.name.contains(['/', '\\', '='])) {
+            bail!("field `expert.name` = {:?}: must be non-empty without `/`, `\\` or `=`", e.name);
+        }
+        if !["mela", "moe"].contains(&self.stage2.blend.as_str()) {
+            bail!("field `stage2.blend` = {:?}: must be `mela` or `moe`", self.stage2.blend);
+        }
+        for (name, p) in &self.profile {
+            if p.expert_epochs == 0 || p.stage2_epochs == 0 {
+                bail!("field `profile.{name}`: epochs must be positive");
+            }
+            if p.steps_per_epoch == Some(0) || p.eval_episodes == Some(0) {
+                bail!("field `profile.{name}`: steps_per_epoch and eval_episodes must be positive");
+            }
+        }
+        Ok(())
+    }
+
+    fn profile(&self, name: &str) -> Result<&Profile> {
+        self.profile.get(name).ok_or_else(|| {
+            let known: Vec<&str> = self.profile.keys().map(String::as_str).collect();
+            anyhow!("field `profile.{name}`: no such profile; known: {}", known.join(", "))
+        })
+    }
+
+    /// The stage-2 actor kind for this pipeline's blend and expert count.
+    fn actor_kind(&self) -> ActorKind {
+        let experts = self.expert.len();
+        if self.stage2.blend == "moe" { ActorKind::Moe { experts } } else { ActorKind::Mela { experts } }
+    }
+}
+
+#[derive(clap::Args)]
+pub struct PipelineArgs {
+    /// The pipeline file.
+    #[arg(long, default_value = "configs/pipeline/robust_locomotion.toml")]
+    config: PathBuf,
+    /// Which `[profile.*]` of the file sets the run lengths.
+    #[arg(long, default_value = "quick")]
+    profile: String,
+    /// Output directory (default: runs/pipeline-<profile>); an existing one resumes.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Use a finished run as an expert instead of training it: `NAME=RUN_DIR`.
+    #[arg(long = "expert-run", value_parser = parse_reuse)]
+    reuse: Vec<(String, PathBuf)>,
+    /// Overrides every stage's `train.seed`.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+fn parse_reuse(s: &str) -> Result<(String, PathBuf), String> {
+    let (name, dir) = s.split_once('=').ok_or_else(|| format!("{s:?}: expected NAME=RUN_DIR"))?;
+    Ok((name.to_string(), PathBuf::from(dir)))
+}
+
+pub fn run(args: &PipelineArgs) -> Result<()> {
+    let config = PipelineConfig::load(&args.config)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/pipeline-{}", args.profile)));
+    let options = Options { profile: args.profile.clone(), seed: args.seed, reuse: args.reuse.clone(), tweak: None };
+    let summary = run_pipeline(&config, &out, &options)?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}
+
+/// A last change to every stage's run config.
+pub type Tweak = Box<dyn Fn(&mut RunConfig)>;
+
+/// How one pipeline run is made.
+pub struct Options {
+    pub profile: String,
+    pub seed: Option<u64>,
+    pub reuse: Vec<(String, PathBuf)>,
+    /// Applied to every stage's run config last (tests shrink the networks).
+    pub tweak: Option<Tweak>,
+}
+
+/// Runs (or resumes) both stages into `out`; returns the summary also
+/// written to `out/pipeline.json`.
+pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> Result<serde_json::Value> {
+    let profile = config.profile(&options.profile)?.clone();
+    for (name, _) in &options.reuse {
+        if !config.expert.iter().any(|e| &e.name == name) {
+            bail!("--expert-run {name}=...: the pipeline has no expert {name:?}");
+        }
+    }
+    let stage_config = |path: &Path, epochs: usize| -> Result<RunConfig> {
+        let mut c = RunConfig::load(&workspace_root().join(path))?;
+        c.train.epochs = epochs;
+        if let Some(s) = profile.steps_per_epoch {
+            c.train.steps_per_epoch = s;
+        }
+        if let Some(e) = profile.eval_episodes {
+            c.train.eval_episodes = e;
+        }
+        if let Some(s) = options.seed {
+            c.train.seed = s;
+        }
+        c.train.progress = false;
+        if let Some(tweak) = &options.tweak {
+            tweak(&mut c);
+        }
+        c.validate().with_context(|| format!("{} in the pipeline", path.display()))?;
+        Ok(c)
+    };
+    // Every config is read and checked before anything trains.
+    let expert_configs =
+        config.expert.iter().map(|e| stage_config(&e.config, profile.expert_epochs)).collect::<Result<Vec<_>>>()?;
+    let mut stage2 = stage_config(&config.stage2.config, profile.stage2_epochs)?;
+    stage2.sac.actor = config.actor_kind();
+    stage2.validate().with_context(|| format!("{} as stage 2", config.stage2.config.display()))?;
+    let layout = stage2.make_env()?.layout().clone();
+    let gate_inputs = match &config.stage2.gate_vars {
+        Some(names) => layout.columns(names).map_err(|e| anyhow!("field `stage2.gate_vars`: {e}"))?,
+        None => (0..layout.dim()).collect(),
+    };
+    let expert_inputs = config
+        .expert
+        .iter()
+        .zip(&expert_configs)
+        .map(|(spec, run)| {
+            // A reused run's observation is the one its own config made.
+            let reused = match options.reuse.iter().find(|(n, _)| n == &spec.name) {
+                Some((_, dir)) => Some(RunConfig::load(&dir.join("config.toml"))?),
+                None => None,
+            };
+            let run = reused.as_ref().unwrap_or(run);
+            let names: Vec<String> = run.make_env()?.layout().names().map(String::from).collect();
+            layout.columns(&names).map_err(|e| {
+                anyhow!("expert {}: its observation {names:?} is not in the stage-2 observation: {e}", spec.name)
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+
+    let mut expert_dirs = Vec::new();
+    for (spec, run) in config.expert.iter().zip(&expert_configs) {
+        let dir = match options.reuse.iter().find(|(n, _)| n == &spec.name) {
+            Some((_, dir)) => dir.clone(),
+            None => {
+                let dir = out.join("experts").join(&spec.name);
+                std::fs::create_dir_all(&dir)?;
+                let resume = dir.join("checkpoints/latest").exists();
+                train_run(run, &dir, resume).with_context(|| format!("stage 1, expert {}", spec.name))?;
+                dir
+            }
+        };
+        expert_dirs.push(dir);
+    }
+
+    let experts = load_experts(config, expert_inputs, &expert_dirs)?;
+    let synthesis = SynthesisConfig {
+        kind: stage2.sac.actor,
+        obs_dim: layout.dim(),
+        gate_inputs,
+        gate_hidden: stage2.sac.hidden.clone(),
+    };
+    // The gate's own stream, so resuming rebuilds the same starting actor.
+    let actor = synthesise(experts.clone(), &synthesis, &mut seeded_rng(stage2.train.seed ^ 0x6761_7465))?;
+    let stage2_dir = out.join("stage2");
+    std::fs::create_dir_all(&stage2_dir)?;
+    let toml = stage2.to_toml();
+    let resume = stage2_dir.join("checkpoints/latest").exists();
+    let (env, eval_env) = (stage2.make_env()?, stage2.make_env()?);
+    let (sac, train) = (stage2.sac.clone(), stage2.train.clone());
+    if !resume {
+        std::fs::write(stage2_dir.join("config.toml"), &toml)?;
+    }
+    let mut trainer = Trainer::new(sac, train, env, eval_env, &stage2_dir, toml)?;
+    trainer.set_actor(actor)?;
+    if resume {
+        trainer.restore().with_context(|| format!("resuming {}", stage2_dir.display()))?;
+    }
+    trainer.run().context("stage 2")?;
+
+    let summary = summarise(config, &stage2, &experts, &expert_dirs, &stage2_dir)?;
+    std::fs::write(out.join("pipeline.json"), serde_json::to_string_pretty(&summary)? + "\n")?;
+    Ok(summary)
+}
+
+/// Each expert's stage-1 actor, reading the stage-2 columns `inputs`.
+fn load_experts(config: &PipelineConfig, inputs: Vec<Vec<usize>>, dirs: &[PathBuf]) -> Result<Vec<ExpertPolicy>> {
+    config
+        .expert
+        .iter()
+        .zip(inputs)
+        .zip(dirs)
+        .map(|((spec, inputs), dir)| {
+            let (actor, ck) = load_actor(dir).with_context(|| format!("expert {}: {}", spec.name, dir.display()))?;
+            let PolicyNet::Mlp(net) = actor else {
+                bail!(
+                    "expert {}: {} holds a `{}` actor; stage 1 trains plain MLPs",
+                    spec.name,
+                    ck.display(),
+                    actor.kind()
+                );
+            };
+            if inputs.len() != net.config().sizes[0] {
+                bail!(
+                    "expert {}: {} reads {} inputs, its config's observation has {}",
+                    spec.name,
+                    ck.display(),
+                    net.config().sizes[0],
+                    inputs.len()
+                );
+            }
+            Ok(ExpertPolicy { name: spec.name.clone(), net, inputs })
+        })
+        .collect()
+}
+
+/// Stage-2 task returns of every expert alone (embedded as a one-expert
+/// MELA, which acts exactly as the expert) and of the synthesised policy,
+/// on the same evaluation episodes.
+fn summarise(
+    config: &PipelineConfig,
+    stage2: &RunConfig,
+    experts: &[ExpertPolicy],
+    expert_dirs: &[PathBuf],
+    stage2_dir: &Path,
+) -> Result<serde_json::Value> {
+    let episodes = stage2.train.eval_episodes.max(1);
+    let seeds: Vec<u64> = (0..episodes as u64).map(|i| eval_seed(stage2.train.seed ^ 0x7069_7065, i)).collect();
+    // Episodes end at the env's own time limit; this only caps a runaway.
+    let max_steps = 100_000;
+    let mut env = stage2.make_env()?;
+    let obs_dim = env.layout().dim();
+    let mut rows = Vec::new();
+    for (e, dir) in experts.iter().zip(expert_dirs) {
+        let alone = SynthesisConfig {
+            kind: ActorKind::Mela { experts: 1 },
+            obs_dim,
+            gate_inputs: vec![0],
+            gate_hidden: vec![1],
+        };
+        let actor = synthesise(vec![e.clone()], &alone, &mut seeded_rng(0))?;
+        let (mean, std) = mean_std(&evaluate_policy(&actor, env.as_mut(), &seeds, max_steps));
+        rows.push(serde_json::json!({"policy": format!("expert {}", e.name), "run": dir.display().to_string(), "return_mean": mean, "return_std": std}));
+    }
+    let (mes, _) = load_actor(stage2_dir)?;
+    let (mean, std) = mean_std(&evaluate_policy(&mes, env.as_mut(), &seeds, max_steps));
+    rows.push(serde_json::json!({"policy": format!("MES ({})", config.stage2.blend), "run": stage2_dir.display().to_string(), "return_mean": mean, "return_std": std}));
+    Ok(serde_json::json!({
+        "stage2": run_summary(stage2_dir)?,
+        "episodes": episodes,
+        "stage2_task_returns": rows,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pendulum_pipeline(blend: &str) -> PipelineConfig {
+        let text = format!(
+            r#"
+            [[expert]]
+            name = "v"
+            config = "configs/pendulum.toml"
+            [[expert]]
+            name = "twinq"
+            config = "configs/pendulum-twinq.toml"
+            [stage2]
+            config = "configs/pendulum.toml"
+            blend = "{blend}"
+            gate_vars = ["theta_dot"]
+            [profile.test]
+            expert_epochs = 1
+            stage2_epochs = 1
+            steps_per_epoch = 300
+            eval_episodes = 1
+            "#
+        );
+        let config: PipelineConfig = toml::from_str(&text).unwrap();
+        config.validate().unwrap();
+        config
+    }
+
+    fn small() -> Options {
+        Options {
+            profile: "test".into(),
+            seed: None,
+            reuse: Vec::new(),
+            tweak: Some(Box::new(|c: &mut RunConfig| {
+                c.sac.hidden = vec![32, 32];
+                c.sac.batch_size = 64;
+                c.sac.learning_starts = 100;
+                c.train.threads = 1;
+            })),
+        }
+    }
+
+    #[test]
+    fn both_stages_run_resume_and_evaluate_every_policy_on_the_stage_two_task() {
+        for blend in ["mela", "moe"] {
+            let out = std::env::temp_dir().join(format!("mes-pipeline-{blend}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&out);
+            let config = pendulum_pipeline(blend);
+            let summary = run_pipeline(&config, &out, &small()).unwrap();
+            for dir in ["experts/v", "experts/twinq", "stage2"] {
+                assert!(out.join(dir).join("checkpoints/latest").exists(), "{blend}: {dir}");
+            }
+            let stage2 = std::fs::read_to_string(out.join("stage2/config.toml")).unwrap();
+            assert!(stage2.contains(&format!("kind = \"{blend}\"")) && stage2.contains("experts = 2"), "{stage2}");
+            let rows = summary["stage2_task_returns"].as_array().unwrap();
+            assert_eq!(rows.len(), 3, "{summary}");
+            assert!(rows.iter().all(|r| r["return_mean"].as_f64().is_some_and(f64::is_finite)), "{summary}");
+            // A second call finds every stage finished and resumes to the same result.
+            let again = run_pipeline(&config, &out, &small()).unwrap();
+            assert_eq!(summary, again);
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_finished_run_can_stand_in_for_an_expert() {
+        let out = std::env::temp_dir().join(format!("mes-pipeline-reuse-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let config = pendulum_pipeline("mela");
+        run_pipeline(&config, &out, &small()).unwrap();
+        let reused = out.join("reused");
+        let options = Options { reuse: vec![("twinq".into(), out.join("experts/twinq"))], ..small() };
+        let summary = run_pipeline(&config, &reused, &options).unwrap();
+        assert!(!reused.join("experts/twinq").exists(), "the reused expert was not trained again");
+        assert!(summary["stage2_task_returns"][1]["run"].as_str().unwrap().ends_with("experts/twinq"));
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[test]
+    fn bad_pipelines_fail_before_anything_trains_and_say_where() {
+        let out = std::env::temp_dir().join(format!("mes-pipeline-bad-{}", std::process::id()));
+        let config = pendulum_pipeline("mela");
+        let err = run_pipeline(&config, &out, &Options { profile: "nope".into(), ..small() }).unwrap_err();
+        assert!(format!("{err:#}").contains("profile.nope") && format!("{err:#}").contains("test"), "{err:#}");
+        let options = Options { reuse: vec![("ghost".into(), out.clone())], ..small() };
+        let err = run_pipeline(&config, &out, &options).unwrap_err();
+        assert!(format!("{err:#}").contains("ghost"), "{err:#}");
+        let mut gate = config.clone();
+        gate.stage2.gate_vars = Some(vec!["no_such_var".into()]);
+        let err = run_pipeline(&gate, &out, &small()).unwrap_err();
+        assert!(format!("{err:#}").contains("no_such_var"), "{err:#}");
+        assert!(!out.join("experts").exists(), "nothing trained before the error");
+        let mut blend = config.clone();
+        blend.stage2.blend = "average".into();
+        let err = blend.validate().unwrap_err();
+        assert!(err.to_string().contains("stage2.blend") && err.to_string().contains("average"), "{err}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
