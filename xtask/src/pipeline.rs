@@ -16,7 +16,7 @@ use mes_env::Catalogue;
 use mes_nn::seeded_rng;
 use mes_sac::{
     ActorKind, ExpertPolicy, PolicyNet, SynthesisConfig, Trainer, eval_seed, evaluate_policy, load_actor, mean_std,
-    synthesise,
+    resolve_checkpoint, synthesise,
 };
 use serde::{Deserialize, Serialize};
 
@@ -194,28 +194,25 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
     let mut stage2 = stage_config(&config.stage2.config, profile.stage2_epochs)?;
     stage2.sac.actor = config.actor_kind();
     stage2.validate().with_context(|| format!("{} as stage 2", config.stage2.config.display()))?;
-    let layout = stage2.make_env()?.layout().clone();
+    let stage2_env = stage2.make_env()?;
+    let layout = stage2_env.layout().clone();
     let gate_inputs = match &config.stage2.gate_vars {
         Some(names) => layout.columns(names).map_err(|e| anyhow!("field `stage2.gate_vars`: {e}"))?,
         None => (0..layout.dim()).collect(),
     };
-    let expert_inputs = config
-        .expert
-        .iter()
-        .zip(&expert_configs)
-        .map(|(spec, run)| {
-            // A reused run's observation is the one its own config made.
-            let reused = match options.reuse.iter().find(|(n, _)| n == &spec.name) {
-                Some((_, dir)) => Some(RunConfig::load(&dir.join("config.toml"))?),
-                None => None,
-            };
-            let run = reused.as_ref().unwrap_or(run);
-            let names: Vec<String> = run.make_env()?.layout().names().map(String::from).collect();
-            layout.columns(&names).map_err(|e| {
-                anyhow!("expert {}: its observation {names:?} is not in the stage-2 observation: {e}", spec.name)
-            })
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let mut expert_inputs = Vec::new();
+    for (spec, run) in config.expert.iter().zip(&expert_configs) {
+        // A reused run is checked against the config it was made with.
+        let reused = match options.reuse.iter().find(|(n, _)| n == &spec.name) {
+            Some((_, dir)) => {
+                resolve_checkpoint(dir).with_context(|| format!("--expert-run {}={}", spec.name, dir.display()))?;
+                Some(RunConfig::load(&dir.join("config.toml"))?)
+            }
+            None => None,
+        };
+        let run = reused.as_ref().unwrap_or(run);
+        expert_inputs.push(check_expert(&spec.name, run, stage2_env.as_ref(), &expert_configs[0], config)?);
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
 
     let mut expert_dirs = Vec::new();
@@ -233,7 +230,20 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
         expert_dirs.push(dir);
     }
 
-    let experts = load_experts(config, expert_inputs, &expert_dirs)?;
+    let loaded = load_experts(config, expert_inputs, &expert_dirs)?;
+    let record = SynthesisRecord {
+        blend: config.stage2.blend.clone(),
+        experts: loaded
+            .iter()
+            .map(|(e, ck)| ExpertRecord {
+                name: e.name.clone(),
+                checkpoint: ck.display().to_string(),
+                inputs: e.inputs.clone(),
+            })
+            .collect(),
+        gate_inputs: gate_inputs.clone(),
+    };
+    let experts: Vec<ExpertPolicy> = loaded.into_iter().map(|(e, _)| e).collect();
     let synthesis = SynthesisConfig {
         kind: stage2.sac.actor,
         obs_dim: layout.dim(),
@@ -248,8 +258,27 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
     let resume = stage2_dir.join("checkpoints/latest").exists();
     let (env, eval_env) = (stage2.make_env()?, stage2.make_env()?);
     let (sac, train) = (stage2.sac.clone(), stage2.train.clone());
-    if !resume {
+    let record_path = stage2_dir.join("synthesis.json");
+    if resume {
+        // Restoring would keep the checkpoint's actor whatever the experts
+        // are now: refuse to mix a stage 2 with experts it was not built on.
+        let text =
+            std::fs::read_to_string(&record_path).with_context(|| format!("reading {}", record_path.display()))?;
+        let was: SynthesisRecord =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", record_path.display()))?;
+        if was != record {
+            bail!(
+                "{} was built from other experts or gate inputs than this pipeline's ({}: {}; now: {}); \
+                 choose another --out or remove that stage",
+                stage2_dir.display(),
+                record_path.display(),
+                text.trim(),
+                serde_json::to_string(&record)?
+            );
+        }
+    } else {
         std::fs::write(stage2_dir.join("config.toml"), &toml)?;
+        std::fs::write(&record_path, serde_json::to_string_pretty(&record)? + "\n")?;
     }
     let mut trainer = Trainer::new(sac, train, env, eval_env, &stage2_dir, toml)?;
     trainer.set_actor(actor)?;
@@ -263,8 +292,77 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
     Ok(summary)
 }
 
-/// Each expert's stage-1 actor, reading the stage-2 columns `inputs`.
-fn load_experts(config: &PipelineConfig, inputs: Vec<Vec<usize>>, dirs: &[PathBuf]) -> Result<Vec<ExpertPolicy>> {
+/// What stage 2 needs of an expert, checked before anything trains: a
+/// plain MLP actor (and, for MELA, the depth of the first expert's), the
+/// stage-2 action space, and every observation variable present in the
+/// stage-2 observation at the same width. Returns its stage-2 columns.
+fn check_expert(
+    name: &str,
+    run: &RunConfig,
+    stage2_env: &dyn crate::run_config::LayoutEnv,
+    first: &RunConfig,
+    config: &PipelineConfig,
+) -> Result<Vec<usize>> {
+    if run.sac.actor != ActorKind::Mlp {
+        bail!("expert {name}: field `sac.actor` = {:?}: stage-1 experts are plain MLPs", run.sac.actor);
+    }
+    if config.stage2.blend == "mela" && run.sac.hidden.len() != first.sac.hidden.len() {
+        bail!(
+            "expert {name}: field `sac.hidden` = {:?}: MELA blends experts of one depth, and expert {} has {:?}",
+            run.sac.hidden,
+            config.expert[0].name,
+            first.sac.hidden
+        );
+    }
+    let env = run.make_env()?;
+    let (a, b) = (env.action_space(), stage2_env.action_space());
+    if a.low() != b.low() || a.high() != b.high() {
+        bail!("expert {name}: its action space ({} wide) is not the stage-2 one ({} wide)", a.dim(), b.dim());
+    }
+    let stage2_layout = stage2_env.layout();
+    for var in env.layout().vars() {
+        match stage2_layout.range(&var.name) {
+            Some(r) if r.len() == var.width => {}
+            Some(r) => bail!(
+                "expert {name}: observation variable `{}` is {} wide, {} in the stage-2 observation",
+                var.name,
+                var.width,
+                r.len()
+            ),
+            None => bail!(
+                "expert {name}: observation variable `{}` is not in the stage-2 observation (add it to its `vars`)",
+                var.name
+            ),
+        }
+    }
+    let names: Vec<&str> = env.layout().names().collect();
+    Ok(stage2_layout.columns(&names)?)
+}
+
+/// What a stage-2 run was synthesised from (`stage2/synthesis.json`).
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct SynthesisRecord {
+    blend: String,
+    experts: Vec<ExpertRecord>,
+    gate_inputs: Vec<usize>,
+}
+
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+struct ExpertRecord {
+    name: String,
+    /// The stage-1 checkpoint whose actor was embedded.
+    checkpoint: String,
+    /// Its stage-2 observation columns.
+    inputs: Vec<usize>,
+}
+
+/// Each expert's stage-1 actor, reading the stage-2 columns `inputs`, and
+/// the checkpoint it came from.
+fn load_experts(
+    config: &PipelineConfig,
+    inputs: Vec<Vec<usize>>,
+    dirs: &[PathBuf],
+) -> Result<Vec<(ExpertPolicy, PathBuf)>> {
     config
         .expert
         .iter()
@@ -282,14 +380,14 @@ fn load_experts(config: &PipelineConfig, inputs: Vec<Vec<usize>>, dirs: &[PathBu
             };
             if inputs.len() != net.config().sizes[0] {
                 bail!(
-                    "expert {}: {} reads {} inputs, its config's observation has {}",
+                    "expert {}: {} reads {} inputs, its observation's variables are {} wide",
                     spec.name,
                     ck.display(),
                     net.config().sizes[0],
                     inputs.len()
                 );
             }
-            Ok(ExpertPolicy { name: spec.name.clone(), net, inputs })
+            Ok((ExpertPolicy { name: spec.name.clone(), net, inputs }, ck))
         })
         .collect()
 }
@@ -309,6 +407,8 @@ fn summarise(
     // Episodes end at the env's own time limit; this only caps a runaway.
     let max_steps = 100_000;
     let mut env = stage2.make_env()?;
+    // The difficulty (curriculum stage) the run's own last evaluation saw.
+    env.begin_epoch(stage2.train.epochs.saturating_sub(1));
     let obs_dim = env.layout().dim();
     let mut rows = Vec::new();
     for (e, dir) in experts.iter().zip(expert_dirs) {
@@ -393,6 +493,13 @@ mod tests {
             // A second call finds every stage finished and resumes to the same result.
             let again = run_pipeline(&config, &out, &small()).unwrap();
             assert_eq!(summary, again);
+            // The stage-2 directory also resumes as a plain run (`cargo xtask train --resume`).
+            let stage2 = RunConfig::load(&out.join("stage2/config.toml")).unwrap();
+            crate::train::train_run(&stage2, &out.join("stage2"), true).unwrap();
+            // Other experts under a finished stage 2 are refused, not mixed in.
+            let options = Options { reuse: vec![("twinq".into(), out.join("experts/v"))], ..small() };
+            let err = format!("{:#}", run_pipeline(&config, &out, &options).unwrap_err());
+            assert!(err.contains("synthesis.json") && err.contains("other experts"), "{err}");
             std::fs::remove_dir_all(&out).unwrap();
         }
     }
@@ -424,6 +531,17 @@ mod tests {
         gate.stage2.gate_vars = Some(vec!["no_such_var".into()]);
         let err = run_pipeline(&gate, &out, &small()).unwrap_err();
         assert!(format!("{err:#}").contains("no_such_var"), "{err:#}");
+        assert!(!out.join("experts").exists(), "nothing trained before the error");
+        // An expert of another depth cannot be blended by MELA: refused before stage 1.
+        let deep = out.join("deep.toml");
+        std::fs::create_dir_all(&out).unwrap();
+        let text = std::fs::read_to_string(workspace_root().join("configs/pendulum.toml")).unwrap();
+        std::fs::write(&deep, text.replace("hidden = [256, 256]", "hidden = [256, 256, 256]")).unwrap();
+        let mut mixed = config.clone();
+        mixed.expert[1].config = deep.clone();
+        let options = Options { tweak: None, ..small() };
+        let err = format!("{:#}", run_pipeline(&mixed, &out, &options).unwrap_err());
+        assert!(err.contains("sac.hidden") && err.contains("twinq"), "{err}");
         assert!(!out.join("experts").exists(), "nothing trained before the error");
         let mut blend = config.clone();
         blend.stage2.blend = "average".into();

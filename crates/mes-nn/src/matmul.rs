@@ -146,6 +146,24 @@ mod tests {
     use super::*;
     use crate::{seeded_rng, uniform};
 
+    /// The same in f64 (the gradient checks' type), whose kernels switch
+    /// tile shapes on the destination's width.
+    #[test]
+    fn halves_equal_the_whole_product_bit_for_bit_in_f64() {
+        let mut rng = seeded_rng(4);
+        for &(m, k, n) in &[(48, 256, 60), (33, 300, 96), (256, 64, 256), (60, 256, 256), (20, 64, 130)] {
+            let a: Tensor<f64> = uniform(m, k, -1.0, 1.0, &mut rng);
+            let b: Tensor<f64> = uniform(k, n, -1.0, 1.0, &mut rng);
+            let mut whole = Tensor::<f64>::zeros(m, n);
+            let mut halves = Tensor::<f64>::zeros(m, n);
+            for (dst, plan) in [(&mut whole, Plan::Whole(Par::Seq)), (&mut halves, Plan::Halves)] {
+                let dst = MatMut::from_row_major_slice_mut(dst.data_mut(), m, n);
+                run(dst, Operand::Plain(&a).view(), Operand::Plain(&b).view(), false, plan);
+            }
+            assert!(whole.data().iter().zip(halves.data()).all(|(x, y)| x.to_bits() == y.to_bits()), "{m}x{k}x{n}");
+        }
+    }
+
     /// Halves give the very bits of the whole product, for the shapes of
     /// SAC's batch-256 update (forward, data and weight gradients, the
     /// transposed views they use, accumulation).

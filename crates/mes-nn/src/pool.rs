@@ -53,6 +53,9 @@ impl<T: Scalar> TensorPool<T> {
     }
 
     fn take(&mut self, n: usize) -> Vec<T> {
+        if n == 0 {
+            return Vec::new();
+        }
         let i = self.free.partition_point(|b| b.capacity() < n);
         if i < self.free.len() { self.free.remove(i) } else { Vec::with_capacity(n) }
     }

@@ -127,24 +127,31 @@ impl Sac {
     /// [`crate::synthesise`]); its optimiser starts afresh. The actor must
     /// be of `config.actor`'s kind and map the observation to `2 dim(A)`.
     pub fn set_actor(&mut self, actor: PolicyNet) -> Result<(), SacError> {
+        let field = |reason: String| SacError::Config {
+            field: "sac.actor".into(),
+            value: format!("{:?}", self.config.actor),
+            reason,
+        };
         if self.updates > 0 {
-            return Err(SacError::Env(format!(
+            return Err(field(format!(
                 "the actor can only be replaced before training ({} updates done)",
                 self.updates
             )));
         }
-        let kind_matches = matches!(
-            (&actor, self.config.actor),
-            (PolicyNet::Mlp(_), crate::ActorKind::Mlp)
-                | (PolicyNet::Mela(_), crate::ActorKind::Mela { .. })
-                | (PolicyNet::Moe(_), crate::ActorKind::Moe { .. })
-        );
+        let experts = match &actor {
+            PolicyNet::Mlp(_) => None,
+            PolicyNet::Mela(n) => Some(n.experts().len()),
+            PolicyNet::Moe(n) => Some(n.experts().len()),
+        };
+        let kind_matches = match (&actor, self.config.actor) {
+            (PolicyNet::Mlp(_), crate::ActorKind::Mlp) => true,
+            (PolicyNet::Mela(_), crate::ActorKind::Mela { experts: n })
+            | (PolicyNet::Moe(_), crate::ActorKind::Moe { experts: n }) => experts == Some(n),
+            _ => false,
+        };
         if !kind_matches {
-            return Err(crate::error::config_error(
-                "sac.actor",
-                format!("{:?}", self.config.actor),
-                &format!("the given actor is `{}`", actor.kind()),
-            ));
+            let with = experts.map_or(String::new(), |n| format!(" with {n} experts"));
+            return Err(field(format!("the given actor is `{}`{with}", actor.kind())));
         }
         if actor.input_dim() != self.obs_dim || actor.output_dim() != 2 * self.act_dim {
             return Err(SacError::Env(format!(

@@ -180,12 +180,15 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
         return Err(bad(&ck, format!("actor is `{}`, the config wants `{}`", state.actor_kind, sac.actor.kind())));
     }
     let actor = PolicyNet::load(&state.actor_kind, &ck.join("actor.safetensors"))?;
-    if actor.param_names() != sac.actor.param_names()
-        || actor.params().iter().zip(sac.actor.params()).any(|(a, b)| a.shape() != b.shape())
-    {
-        return Err(bad(&ck, "the actor's shape differs from the config's"));
+    let same_shapes = actor.param_names() == sac.actor.param_names()
+        && actor.params().iter().zip(sac.actor.params()).all(|(a, b)| a.shape() == b.shape());
+    if same_shapes {
+        sac.actor = actor;
+    } else {
+        // A synthesised stage-2 actor (its experts' shapes and inputs are in
+        // the file, not the config): adopt it if it fits the env and config.
+        sac.set_actor(actor).map_err(|e| bad(&ck, format!("the checkpoint's actor does not fit this run: {e}")))?;
     }
-    sac.actor = actor;
     load_mlp_into(&mut sac.q1, &ck.join("q1.safetensors"))?;
     load_mlp_into(&mut sac.q2, &ck.join("q2.safetensors"))?;
     if let Some((v, vt)) = &mut sac.v {

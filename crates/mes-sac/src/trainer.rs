@@ -123,6 +123,13 @@ impl Trainer {
     /// from pre-trained experts under a behaviour network ([`crate::synthesise`]).
     /// To resume such a run, set the same actor, then [`Trainer::restore`].
     pub fn set_actor(&mut self, actor: PolicyNet) -> Result<(), SacError> {
+        if self.epoch() > 0 {
+            return Err(SacError::Config {
+                field: "sac.actor".into(),
+                value: format!("{:?}", self.sac.config().actor),
+                reason: format!("the actor can only be replaced before the first epoch (at epoch {})", self.epoch()),
+            });
+        }
         self.sac.set_actor(actor)
     }
 
