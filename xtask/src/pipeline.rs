@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use mes_env::Catalogue;
-use mes_nn::seeded_rng;
+use mes_nn::{GateWorkspace, seeded_rng};
 use mes_sac::{
-    ActorKind, ExpertPolicy, PolicyNet, SynthesisConfig, Trainer, eval_seed, evaluate_policy, load_actor, mean_std,
-    resolve_checkpoint, synthesise,
+    ActorKind, ExpertPolicy, PolicyNet, SynthesisConfig, Trainer, eval_seed, evaluate_policy, evaluate_policy_states,
+    load_actor, mean_std, resolve_checkpoint, synthesise,
 };
 use serde::{Deserialize, Serialize};
 
@@ -423,13 +423,46 @@ fn summarise(
         rows.push(serde_json::json!({"policy": format!("expert {}", e.name), "run": dir.display().to_string(), "return_mean": mean, "return_std": std}));
     }
     let (mes, _) = load_actor(stage2_dir)?;
-    let (mean, std) = mean_std(&evaluate_policy(&mes, env.as_mut(), &seeds, max_steps));
+    let mut states = Vec::new();
+    let (mean, std) = mean_std(&evaluate_policy_states(&mes, env.as_mut(), &seeds, max_steps, &mut states));
     rows.push(serde_json::json!({"policy": format!("MES ({})", config.stage2.blend), "run": stage2_dir.display().to_string(), "return_mean": mean, "return_std": std}));
     Ok(serde_json::json!({
         "stage2": run_summary(stage2_dir)?,
         "episodes": episodes,
         "stage2_task_returns": rows,
+        "gate_usage": gate_usage(&mes, &states, experts),
     }))
+}
+
+/// How the behaviour network weighs each expert over the states the MES
+/// policy met in the evaluation: the mean of `alpha_i`, and the share of
+/// steps in which expert `i` has the largest weight.
+fn gate_usage(actor: &PolicyNet, states: &[Vec<f32>], experts: &[ExpertPolicy]) -> serde_json::Value {
+    let gate = match actor {
+        PolicyNet::Mela(n) => n.gate(),
+        PolicyNet::Moe(n) => n.gate(),
+        PolicyNet::Mlp(_) => return serde_json::Value::Null,
+    };
+    let n = gate.num_experts();
+    let mut ws = GateWorkspace::new(gate);
+    let (mut alpha, mut mean, mut top) = (vec![0.0f32; n], vec![0.0f64; n], vec![0usize; n]);
+    for s in states {
+        gate.forward_into(s, &mut ws, &mut alpha);
+        for (m, &a) in mean.iter_mut().zip(&alpha) {
+            *m += f64::from(a);
+        }
+        let best = alpha.iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1)).map_or(0, |(i, _)| i);
+        top[best] += 1;
+    }
+    let steps = states.len().max(1) as f64;
+    let rows: Vec<_> = experts
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            serde_json::json!({"expert": e.name, "alpha_mean": mean[i] / steps, "largest_weight_share": top[i] as f64 / steps})
+        })
+        .collect();
+    serde_json::json!({"steps": states.len(), "experts": rows})
 }
 
 #[cfg(test)]
@@ -490,6 +523,11 @@ mod tests {
             let rows = summary["stage2_task_returns"].as_array().unwrap();
             assert_eq!(rows.len(), 3, "{summary}");
             assert!(rows.iter().all(|r| r["return_mean"].as_f64().is_some_and(f64::is_finite)), "{summary}");
+            let usage = summary["gate_usage"]["experts"].as_array().unwrap();
+            let alpha: f64 = usage.iter().map(|u| u["alpha_mean"].as_f64().unwrap()).sum();
+            let share: f64 = usage.iter().map(|u| u["largest_weight_share"].as_f64().unwrap()).sum();
+            assert!((alpha - 1.0).abs() < 1e-4 && (share - 1.0).abs() < 1e-9, "{summary}");
+            assert!(summary["gate_usage"]["steps"].as_u64().unwrap() >= 200, "one 200-step episode: {summary}");
             // A second call finds every stage finished and resumes to the same result.
             let again = run_pipeline(&config, &out, &small()).unwrap();
             assert_eq!(summary, again);
