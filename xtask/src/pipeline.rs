@@ -181,7 +181,6 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
         if let Some(s) = options.seed {
             c.train.seed = s;
         }
-        c.train.progress = false;
         if let Some(tweak) = &options.tweak {
             tweak(&mut c);
         }
@@ -223,6 +222,12 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
                 let dir = out.join("experts").join(&spec.name);
                 std::fs::create_dir_all(&dir)?;
                 let resume = dir.join("checkpoints/latest").exists();
+                eprintln!(
+                    "stage 1, expert {} -> {}{}",
+                    spec.name,
+                    dir.display(),
+                    if resume { " (resuming)" } else { "" }
+                );
                 train_run(run, &dir, resume).with_context(|| format!("stage 1, expert {}", spec.name))?;
                 dir
             }
@@ -280,6 +285,13 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
         std::fs::write(stage2_dir.join("config.toml"), &toml)?;
         std::fs::write(&record_path, serde_json::to_string_pretty(&record)? + "\n")?;
     }
+    eprintln!(
+        "stage 2, {} of {} experts -> {}{}",
+        config.stage2.blend,
+        experts.len(),
+        stage2_dir.display(),
+        if resume { " (resuming)" } else { "" }
+    );
     let mut trainer = Trainer::new(sac, train, env, eval_env, &stage2_dir, toml)?;
     trainer.set_actor(actor)?;
     if resume {
@@ -504,6 +516,7 @@ mod tests {
                 c.sac.batch_size = 64;
                 c.sac.learning_starts = 100;
                 c.train.threads = 1;
+                c.train.progress = false;
             })),
         }
     }
