@@ -2,6 +2,7 @@
 //! always builds this in release mode.
 
 mod bench;
+mod evaluate;
 mod pipeline;
 mod play;
 mod plot;
@@ -30,6 +31,8 @@ enum Command {
     Train(train::TrainArgs),
     /// Evaluate a trained policy deterministically; prints one JSON line.
     Eval(train::EvalArgs),
+    /// Evaluate a quadruped policy on a fixed suite (trot or gait_recovery) on held-out seeds; one JSON line.
+    Evaluate(evaluate::EvaluateArgs),
     /// Plot learning curves of runs named `<name>-s<seed>` (SVG and CSV).
     Plot(plot::PlotArgs),
     /// Train configs x seeds (resuming unfinished runs), then plot and summarise.
@@ -48,6 +51,7 @@ fn main() -> Result<()> {
         Command::Pipeline(args) => pipeline::run(&args),
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
+        Command::Evaluate(args) => evaluate::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Study(args) => study::run(&args),
         Command::SelectStates(args) => select_states::run(&args),

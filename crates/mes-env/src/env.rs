@@ -23,8 +23,9 @@ pub struct Info {
     /// The named terms of the reward (eq. 10), weighted, in a fixed order
     /// per env, so training logs can show each one.
     pub reward_terms: Vec<(Arc<str>, f64)>,
-    /// Measured joint positions in action units, for SAC's smoothness
-    /// loss `||mu(s) - q||` (eq. 5); empty when the env has none.
+    /// Measured joint positions in action units at the state the action was
+    /// chosen in (`q_t` of `s_t`, not of the step's result), for SAC's
+    /// smoothness loss `||mu(s_t) - q_t||` (eq. 5); empty when the env has none.
     pub joint_pos_action_units: Vec<f32>,
     /// The simulation became non-finite or exploded; the episode is over.
     pub unstable: bool,

@@ -7,11 +7,15 @@ use crate::{ImitationInputs, ImitationReward, ImitationTerms, RewardError, Rewar
 
 /// Eq. 12. The task part is a [`WeightedReward`] (eq. 10); the imitation part
 /// (eq. 13) is optional: without it the reward is `w_task r_task`, as for the
-/// gait recovery and standing experts of Table 2.
+/// gait recovery and standing experts of Table 2. Normalised (the default,
+/// [`crate::RewardSpec::normalise`]), each part is divided by its weight sum:
+/// `r_t = w_task r_task / sum_i w_i + w_imitation r_imitation / sum_k w_k`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Reward {
     pub(crate) name: String,
     pub(crate) task_weight: f64,
+    /// Whether each part is divided by its weight sum.
+    pub(crate) normalise: bool,
     pub(crate) task: WeightedReward,
     pub(crate) imitation: Option<(f64, ImitationReward)>,
     /// Names of [`Reward::log_entries`], built once so logging does not allocate.
@@ -71,9 +75,23 @@ impl Reward {
         self.imitation.as_ref().map(|(w, r)| (*w, r))
     }
 
-    /// The largest `r_t`: `w_task sum_i w_i + w_imitation (w_q + w_qdot + w_eef + w_contact)`.
+    /// The factor on `r_task` (`sum_i w_i r_i`) in `r_t`: `w_task`, over
+    /// `sum_i w_i` when normalised.
+    pub fn task_scale(&self) -> f64 {
+        if self.normalise { self.task_weight / self.task.max_total() } else { self.task_weight }
+    }
+
+    /// The factor on `r_imitation` in `r_t`: `w_imitation`, over
+    /// `w_q + w_qdot + w_eef + w_contact` when normalised; 0 without imitation.
+    pub fn imitation_scale(&self) -> f64 {
+        self.imitation.as_ref().map_or(0.0, |(w, r)| if self.normalise { w / r.max_total() } else { *w })
+    }
+
+    /// The largest `r_t`: `w_task + w_imitation` when normalised, else
+    /// `w_task sum_i w_i + w_imitation (w_q + w_qdot + w_eef + w_contact)`.
     pub fn max_total(&self) -> f64 {
-        self.task_weight * self.task.max_total() + self.imitation.as_ref().map_or(0.0, |(w, r)| w * r.max_total())
+        self.task_scale() * self.task.max_total()
+            + self.imitation.as_ref().map_or(0.0, |(_, r)| self.imitation_scale() * r.max_total())
     }
 
     /// A breakdown of the right shape for [`Reward::evaluate`].
@@ -96,11 +114,11 @@ impl Reward {
         out: &mut RewardBreakdown,
     ) -> Result<f64, RewardError> {
         out.task = self.task.evaluate(task, &mut out.task_terms)?;
-        out.total = self.task_weight * out.task;
+        out.total = self.task_scale() * out.task;
         out.imitation = match (&self.imitation, imitation) {
-            (Some((weight, reward)), Some(inputs)) => {
+            (Some((_, reward)), Some(inputs)) => {
                 let terms = reward.evaluate(inputs)?;
-                out.total += weight * terms.total;
+                out.total += self.imitation_scale() * terms.total;
                 Some(terms)
             }
             (None, None) => None,
@@ -192,7 +210,8 @@ mod tests {
         let r_q = 1e-3f64.powf(0.25);
         let r_imit = 0.5 * r_q + 0.2 + 0.25;
         assert!((b.task - r_task).abs() < 1e-12, "{b:?}");
-        assert!((total - (0.3 * r_task + 0.7 * r_imit)).abs() < 1e-12, "{total}");
+        // Normalised: each part over its weight sum (task 7, imitation 1).
+        assert!((total - (0.3 * r_task / 7.0 + 0.7 * r_imit)).abs() < 1e-12, "{total}");
         let log: Vec<(&str, f64)> = reward.log_entries(&b).collect();
         let names: Vec<&str> = log.iter().map(|e| e.0).collect();
         assert_eq!(
@@ -213,6 +232,25 @@ mod tests {
         assert!((log[2].1 - 1e-3).abs() < 1e-12);
         assert!((log[5].1 - r_q).abs() < 1e-12);
         assert_eq!(log[8].1, 0.0, "one foot's contact differs from the reference");
+    }
+
+    #[test]
+    fn normalised_parts_split_the_reward_by_their_weights() {
+        let reward = loco();
+        assert!((reward.max_total() - 1.0).abs() < 1e-12, "w_task + w_imitation");
+        let mut b = reward.breakdown();
+        // A perfect task part and no imitation: exactly w_task of the maximum.
+        let task = [TermInput::Residual { desired: &[1.0], current: &[1.0] }, TermInput::Indicator(true)];
+        let far = frame(&[3.0, 3.0], &[false, true]);
+        let far = ImitationInputs { qdot: &[50.0, 50.0], eef: &[9.0; 3], ..far };
+        let total = reward.evaluate(&task, Some(&far), &mut b).unwrap();
+        assert!((total - 0.3).abs() < 1e-6, "{total}");
+        // Unnormalised, the 7-weight task part pays 2.1 against the imitation's 0.7 (the old 16% split).
+        let raw =
+            Reward::from_toml_str(&LOCO.replace("[task]", "normalise = false\n[task]"), Path::new("raw.toml")).unwrap();
+        assert!((raw.max_total() - (0.3 * 7.0 + 0.7)).abs() < 1e-12);
+        let total = raw.evaluate(&task, Some(&far), &mut b).unwrap();
+        assert!((total - 2.1).abs() < 1e-6, "{total}");
     }
 
     #[test]

@@ -21,6 +21,13 @@ pub struct RewardSpec {
     /// (section 3.2.3).
     #[serde(default = "default_boundary_reward")]
     pub boundary_reward: f64,
+    /// Eq. 12 as a split (default true): `r_task` and `r_imitation` are each
+    /// divided by their own weight sum, so `w_task` and `w_imitation` are the
+    /// parts' shares and a step earns at most `w_task + w_imitation`. False
+    /// sums the raw weighted terms, where a 12-weight task part would drown a
+    /// 1-weight imitation part whatever `w_imitation` says.
+    #[serde(default = "default_normalise")]
+    pub normalise: bool,
     pub task: TaskSpec,
     pub imitation: Option<ImitationSpec>,
 }
@@ -46,6 +53,9 @@ pub struct TermSpec {
     /// `delta_max` of an RBF term, > 0, in the unit of the quantity; absent for
     /// an indicator term.
     pub tolerance: Option<f64>,
+    /// Another (ungated) term of this task whose `r_j` multiplies this one's
+    /// `r_i`: the term pays only as far as the gate is met.
+    pub gate: Option<String>,
     pub description: Option<String>,
 }
 
@@ -86,6 +96,10 @@ pub struct SubRewardSpec {
 
 fn default_boundary_reward() -> f64 {
     DEFAULT_BOUNDARY_REWARD
+}
+
+fn default_normalise() -> bool {
+    true
 }
 
 /// The whole-reward fields are reported under this term name.
@@ -133,6 +147,24 @@ impl RewardSpec {
             check_tolerance(term.kernel != KernelSpec::Indicator, term.tolerance)
                 .map_err(|(value, reason)| invalid(&term.name, "tolerance", value, reason))?;
         }
+        for term in &self.task.terms {
+            let Some(gate) = &term.gate else { continue };
+            let shown = format!("{gate:?}");
+            match self.task.terms.iter().find(|t| &t.name == gate) {
+                None => return Err(invalid(&term.name, "gate", shown, "names no term of this task")),
+                Some(t) if t.name == term.name => {
+                    return Err(invalid(&term.name, "gate", shown, "a term cannot gate itself"));
+                }
+                Some(t) if t.gate.is_some() => {
+                    return Err(invalid(&term.name, "gate", shown, "the gate is itself gated (no chains)"));
+                }
+                Some(_) => {}
+            }
+        }
+        let task_sum: f64 = self.task.terms.iter().map(|t| t.weight).sum();
+        if self.normalise && !(task_sum > 0.0) {
+            return Err(invalid("task", "terms", task_sum.to_string(), "normalise needs a positive weight sum"));
+        }
         if let Some(imitation) = &self.imitation {
             check_weight(imitation.weight)
                 .map_err(|r| invalid("imitation", "weight", imitation.weight.to_string(), r))?;
@@ -140,6 +172,10 @@ impl RewardSpec {
                 check_weight(sub.weight).map_err(|r| invalid(name, "weight", sub.weight.to_string(), r))?;
                 check_tolerance(has_tolerance, sub.tolerance)
                     .map_err(|(value, reason)| invalid(name, "tolerance", value, reason))?;
+            }
+            let sum: f64 = imitation.parts().iter().map(|(_, sub, _)| sub.weight).sum();
+            if self.normalise && !(sum > 0.0) {
+                return Err(invalid("imitation", "weight", sum.to_string(), "normalise needs a positive weight sum"));
             }
         }
         Ok(())
@@ -162,6 +198,7 @@ impl RewardSpec {
                         KernelSpec::OneSidedRbf => Kernel::OneSidedRbf { kappa: kappa(t.tolerance) },
                         KernelSpec::Indicator => Kernel::Indicator,
                     },
+                    gate: t.gate.as_ref().and_then(|g| self.task.terms.iter().position(|u| &u.name == g)),
                 })
                 .collect(),
         };
@@ -178,7 +215,14 @@ impl RewardSpec {
             (i.weight, reward)
         });
         let log_names = log_names(&task, imitation.is_some());
-        Reward { name: self.name.clone(), task_weight: self.task.weight, task, imitation, log_names }
+        Reward {
+            name: self.name.clone(),
+            task_weight: self.task.weight,
+            normalise: self.normalise,
+            task,
+            imitation,
+            log_names,
+        }
     }
 }
 
@@ -351,6 +395,21 @@ mod tests {
         assert!(error_for(&GOOD.replace("[task]", "boundary_reward = 1.0\n[task]")).contains("(0, 1)"));
         let empty = "name = \"e\"\n[task]\nweight = 1.0\nterms = []\n";
         assert!(error_for(empty).contains("at least one term"));
+    }
+
+    #[test]
+    fn gates_must_name_an_ungated_other_term() {
+        let two =
+            format!("{GOOD}\n[[task.terms]]\nname = \"gravity\"\nweight = 2.0\nkernel = \"rbf\"\ntolerance = 1.0\n");
+        let gated = |gate: &str| format!("{two}gate = \"{gate}\"\n");
+        let reward = Reward::from_toml_str(&gated("z_pos"), Path::new("x.toml")).unwrap();
+        assert_eq!(reward.task().terms()[1].gate(), Some(0));
+        assert_eq!(reward.task().terms()[0].gate(), None);
+        let err = error_for(&gated("z_poz"));
+        assert!(err.contains("`gravity`") && err.contains("`gate`") && err.contains("z_poz"), "{err}");
+        assert!(error_for(&gated("gravity")).contains("itself"));
+        let chain = gated("z_pos").replace("tolerance = 0.2", "tolerance = 0.2\ngate = \"gravity\"");
+        assert!(error_for(&chain).contains("no chains"), "{}", error_for(&chain));
     }
 
     #[test]

@@ -20,6 +20,9 @@ pub struct Term {
     pub(crate) name: String,
     pub(crate) weight: f64,
     pub(crate) kernel: Kernel,
+    /// Index of the term whose `r_j` multiplies this term's `r_i` (see
+    /// [`Term::gate`]); validated to be an ungated term.
+    pub(crate) gate: Option<usize>,
 }
 
 impl Term {
@@ -34,6 +37,13 @@ impl Term {
 
     pub fn kernel(&self) -> Kernel {
         self.kernel
+    }
+
+    /// The gating term: this term pays `r_i r_j`, so it counts only as far as
+    /// term `j` is met (gait recovery: being level and still is worth little
+    /// while lying on the ground). Beyond eq. 10, which is a plain sum.
+    pub fn gate(&self) -> Option<usize> {
+        self.gate
     }
 }
 
@@ -87,10 +97,16 @@ impl WeightedReward {
         if values.len() != n {
             return Err(RewardError::InputCount { what: "term values", expected: n, found: values.len() });
         }
-        let mut total = 0.0;
         for ((term, input), value) in self.terms.iter().zip(inputs).zip(values.iter_mut()) {
             *value = term.value(input)?;
-            total += term.weight * *value;
+        }
+        // Gates are ungated terms (validated), so one pass sees final values.
+        let mut total = 0.0;
+        for i in 0..n {
+            if let Some(j) = self.terms[i].gate {
+                values[i] *= values[j];
+            }
+            total += self.terms[i].weight * values[i];
         }
         Ok(total)
     }
@@ -130,10 +146,11 @@ impl Term {
 mod tests {
     use super::*;
     use crate::kappa_from_tolerance;
+    use crate::kernel::rbf;
     use proptest::prelude::*;
 
     fn term(name: &str, weight: f64, kernel: Kernel) -> Term {
-        Term { name: name.into(), weight, kernel }
+        Term { name: name.into(), weight, kernel, gate: None }
     }
 
     #[test]
@@ -163,6 +180,28 @@ mod tests {
         assert!((total - (5.0 * expected[0] + 3.0 * expected[1] + 1.0)).abs() < 1e-12);
         assert_eq!(reward.max_total(), 9.0);
         assert_eq!(reward.index_of("pitch"), Some(1));
+    }
+
+    #[test]
+    fn a_gated_term_pays_in_proportion_to_its_gate() {
+        let kappa = kappa_from_tolerance(0.5, 1e-3);
+        let mut level = term("gravity", 10.0, Kernel::Rbf { kappa });
+        level.gate = Some(1);
+        let reward = WeightedReward { terms: vec![level, term("z_pos", 5.0, Kernel::Rbf { kappa })] };
+        let mut values = [0.0; 2];
+        let eval = |height: f64, values: &mut [f64; 2]| {
+            let inputs = [
+                TermInput::Residual { desired: &[0.0], current: &[0.0] },
+                TermInput::Residual { desired: &[0.5], current: std::slice::from_ref(&height) },
+            ];
+            reward.evaluate(&inputs, values).unwrap()
+        };
+        // Level and at height: both full. Level but lying low: the gate takes the level term down with it.
+        assert!((eval(0.5, &mut values) - 15.0).abs() < 1e-12);
+        let low = eval(0.2, &mut values);
+        let gate = rbf(0.5, 0.2, kappa);
+        assert!((values[0] - gate).abs() < 1e-15 && (values[1] - gate).abs() < 1e-15, "{values:?}");
+        assert!((low - 15.0 * gate).abs() < 1e-12, "{low}");
     }
 
     #[test]

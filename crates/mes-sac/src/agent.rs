@@ -227,7 +227,9 @@ impl Sac {
         }
     }
 
-    /// One gradient update of every network on `batch` (section 3.2).
+    /// One gradient update of every network on `batch` (section 3.2). The
+    /// first `critic_warmup_updates` leave the actor and the temperature as
+    /// they are.
     ///
     /// With [`Sac::threads`] above 1 the independent parts (the twin
     /// critics, and in the paper variant the policy and the critics) run
@@ -241,6 +243,9 @@ impl Sac {
         let mut stats = UpdateStats { alpha: f64::from(alpha), ..UpdateStats::default() };
         let update = self.updates;
         let parallel = self.threads > 1;
+        // After a warm start the critics learn first: an untrained Q would
+        // pull a cloned actor anywhere.
+        let frozen = self.updates < self.config.critic_warmup_updates as u64;
         let args = PolicyArgs {
             eps: &eps,
             alpha,
@@ -274,7 +279,9 @@ impl Sac {
             };
             let (mut out, v_loss) = policy?;
             stats.pi_loss = out.record(&mut stats);
-            self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
+            if !frozen {
+                self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
+            }
             let grads = std::mem::take(&mut out.grads);
             let q_home = if parallel {
                 give_back(&mut self.side[0], grads);
@@ -315,13 +322,17 @@ impl Sac {
                 policy_grads(&mut self.pool, &self.actor, qs, batch, args)?
             };
             stats.pi_loss = out.record(&mut stats);
-            self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
+            if !frozen {
+                self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
+            }
             give_back(&mut self.pool, out.grads);
         }
 
         // Temperature (eq. 4): d/d log(alpha) of -log(alpha) (log pi + H) is -(log pi + H).
-        let grad = -(-stats.entropy + self.target_entropy());
-        self.alpha_opt.step(vec![&mut self.log_alpha], &[Tensor::scalar(grad as f32)])?;
+        if !frozen {
+            let grad = -(-stats.entropy + self.target_entropy());
+            self.alpha_opt.step(vec![&mut self.log_alpha], &[Tensor::scalar(grad as f32)])?;
+        }
 
         let tau = self.config.tau as f32;
         if let Some((v, v_target)) = &mut self.v {

@@ -67,6 +67,11 @@ pub struct SacConfig {
     pub log_std_max: f64,
     /// Optional global gradient-norm clip for every optimiser.
     pub max_grad_norm: Option<f64>,
+    /// The first this many updates train the critics only (actor and
+    /// temperature frozen): after a warm start (behaviour cloning, stage-2
+    /// synthesis) the actor is worth more than what untrained critics would
+    /// teach it. 0 (default) is plain SAC.
+    pub critic_warmup_updates: usize,
 }
 
 impl Default for SacConfig {
@@ -88,6 +93,7 @@ impl Default for SacConfig {
             log_std_min: -20.0,
             log_std_max: 2.0,
             max_grad_norm: None,
+            critic_warmup_updates: 0,
         }
     }
 }

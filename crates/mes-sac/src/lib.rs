@@ -7,10 +7,13 @@
 //!   loss (eq. 5).
 //! - [`ReplayBuffer`], [`Trainer`] (epochs, warm-up, evaluation, logs,
 //!   checkpoints that resume bit-identically).
+//! - [`Sac::behaviour_clone`]: a warm start of the actor from
+//!   demonstrations ([`CloneConfig`]), beyond the paper.
 //! - [`synthesise`]: stage 2 of MES, pre-trained experts and a behaviour
 //!   network as one MELA or MoE actor ([`Trainer::set_actor`] trains it).
 
 mod agent;
+mod bc;
 mod checkpoint;
 mod config;
 mod error;
@@ -23,6 +26,7 @@ mod synthesis;
 mod trainer;
 
 pub use agent::{Sac, UpdateStats};
+pub use bc::{CloneConfig, CloneLoss, clone_loss};
 pub use config::{ActorKind, SacConfig, TrainConfig, Variant};
 pub use error::SacError;
 pub use eval::{evaluate_policy, evaluate_policy_states, load_actor, resolve_checkpoint, scale_action};

@@ -141,6 +141,49 @@ impl Trainer {
         &self.sac
     }
 
+    /// The agent, mutably: warm starts ([`Sac::behaviour_clone`]) before the first epoch.
+    pub fn sac_mut(&mut self) -> &mut Sac {
+        &mut self.sac
+    }
+
+    /// Transitions in the replay buffer.
+    pub fn replay_len(&self) -> usize {
+        self.replay.len()
+    }
+
+    /// Stores a transition that did not come from this trainer's env (a
+    /// demonstration; after a resume without a stored buffer, a refill).
+    /// `joint_pos` is `q_t` in action units when `sac.smoothness > 0`
+    /// (ignored otherwise). Checks widths and finiteness.
+    pub fn push_transition(
+        &mut self,
+        obs: &[f32],
+        action: &[f32],
+        reward: f64,
+        next_obs: &[f32],
+        terminated: bool,
+        joint_pos: &[f32],
+    ) -> Result<(), SacError> {
+        let (od, ad) = (self.sac.obs_dim, self.sac.act_dim);
+        check_obs(obs, od)?;
+        check_obs(next_obs, od)?;
+        if action.len() != ad || action.iter().any(|a| !(a.abs() <= 1.0)) {
+            return Err(SacError::Env(format!("a pushed action must be {ad} values in [-1, 1], got {action:?}")));
+        }
+        if !reward.is_finite() {
+            return Err(SacError::Env(format!("a pushed reward must be finite, got {reward}")));
+        }
+        let q_dim = self.replay.joint_pos_dim();
+        if q_dim > 0 && joint_pos.len() != q_dim {
+            return Err(SacError::Env(format!(
+                "sac.smoothness > 0 needs {q_dim} joint positions, got {}",
+                joint_pos.len()
+            )));
+        }
+        self.replay.push(obs, action, reward as f32, next_obs, terminated, &joint_pos[..q_dim]);
+        Ok(())
+    }
+
     pub fn epoch(&self) -> usize {
         self.progress.epoch
     }

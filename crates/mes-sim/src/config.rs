@@ -80,7 +80,12 @@ pub struct ControlConfig {
     /// Joint positions, rad, that action 0 commands, per leg joint
     /// (HAA, HFE, KFE), the same for all legs.
     pub nominal_stance: [f64; 3],
-    /// Action 1 moves a target this far from the stance, rad, per leg joint.
+    /// Action 1 moves a target this far from the stance, rad, per leg joint;
+    /// targets are then clamped to the joint limits. One mapping serves every
+    /// locomotion expert (MELA and MoE blend their actions or weights): the
+    /// default (0.72, 2.0, 1.5) reaches the whole HAA range, HFE -1.4..2.6 and
+    /// KFE -2.7..0, enough to plant a foot while lying on the back, while the
+    /// reference trot stays within |a| < 0.5.
     pub action_scale: [f64; 3],
     /// Fastest target change, rad/s.
     pub rate_max: f64,
@@ -99,7 +104,7 @@ impl Default for ControlConfig {
             pd_hz: rates.pd_hz,
             gains: PdGains { kp: 200.0, kd: 4.0 },
             nominal_stance: [0.0, 0.6, -1.2],
-            action_scale: [0.4, 0.8, 0.8],
+            action_scale: [0.72, 2.0, 1.5],
             rate_max: 15.0,
             position_filter: rates.position_filter,
             velocity_filter: rates.velocity_filter,

@@ -279,6 +279,7 @@ impl QuadrupedEnv {
             foot_force: &f[sensors::FOOT_FORCE],
             height: f[sensors::HEIGHT],
             prev_action: &m.action,
+            q_offset: &self.nominal_q,
         };
         cols.write(&mut self.full);
         self.faults.apply_sensor(&mut self.full, &mut self.rng.sensor_faults);
@@ -388,6 +389,8 @@ impl Env for QuadrupedEnv {
         if self.dead || action.iter().any(|a| !a.is_finite()) {
             return self.unstable_step();
         }
+        // Eq. 5 pulls mu(s_t) towards q_t: the positions the action was chosen on.
+        let q_t = self.joint_pos_action_units();
         self.m.prev_action = self.m.action;
         let mut a: [f64; NUM_JOINTS] = std::array::from_fn(|i| (action[i] as f64).clamp(-1.0, 1.0));
         self.m.action = a;
@@ -416,11 +419,7 @@ impl Env for QuadrupedEnv {
             reward: outcome.reward,
             terminated: outcome.terminated,
             truncated: !outcome.terminated && self.steps >= self.max_steps,
-            info: Info {
-                reward_terms: self.named_terms(),
-                joint_pos_action_units: self.joint_pos_action_units(),
-                unstable: false,
-            },
+            info: Info { reward_terms: self.named_terms(), joint_pos_action_units: q_t, unstable: false },
         }
     }
 }

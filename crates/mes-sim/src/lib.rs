@@ -48,4 +48,6 @@ pub use task::{Measurement, Outcome, ResetContext, Task};
 pub use world::{ContactSummary, JointModel, PhysicsConfig, RobotState, World};
 
 #[cfg(test)]
+mod mapping_tests;
+#[cfg(test)]
 mod tests;

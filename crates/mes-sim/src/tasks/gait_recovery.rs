@@ -13,8 +13,8 @@ use crate::SimError;
 use crate::task::{Measurement, Outcome, ResetContext, Task};
 use crate::world::RobotState;
 
-/// Starts prone or supine (even odds) with random joints; terminates on
-/// self-collision only.
+/// Starts prone (40%), supine (40%) or on a side (20%) with random joints;
+/// terminates on self-collision only.
 #[derive(Clone, Debug)]
 pub struct GaitRecovery {
     reward: TaskReward,
@@ -54,7 +54,14 @@ impl Task for GaitRecovery {
 
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
         self.prepare(ctx);
-        let pose = if rng.random_bool(0.5) { Fallen::Prone } else { Fallen::Supine };
+        let u: f64 = rng.random_range(0.0..1.0);
+        let pose = if u < 0.4 {
+            Fallen::Prone
+        } else if u < 0.8 {
+            Fallen::Supine
+        } else {
+            Fallen::Side { left: u < 0.9 }
+        };
         fallen_state(rng, ctx, pose)
     }
 

@@ -17,4 +17,6 @@ pub use stand::Stand;
 pub use trot::{Trot, locomotion_terminated};
 
 #[cfg(test)]
+mod reward_sanity_tests;
+#[cfg(test)]
 mod tests;

@@ -137,13 +137,14 @@ impl TaskReward {
             .evaluate(&inputs, imitation, &mut self.breakdown)
             .expect("inputs are built to match the reward's terms");
         let b = &self.breakdown;
-        let tw = self.reward.task_weight();
+        let tw = self.reward.task_scale();
         let n = self.quantities.len();
         for (i, t) in self.reward.task().terms().iter().enumerate() {
             let scale = if t.name().starts_with("reg_") { self.reg_scale } else { 1.0 };
             terms[i] = scale * tw * t.weight() * b.task_terms[i];
         }
-        if let (Some((w, im)), Some(parts)) = (self.reward.imitation(), b.imitation) {
+        if let (Some((_, im)), Some(parts)) = (self.reward.imitation(), b.imitation) {
+            let w = self.reward.imitation_scale();
             let sub = im.weights();
             let values = [parts.q, parts.qdot, parts.eef, parts.contact];
             for k in 0..4 {

@@ -10,22 +10,37 @@ use crate::reference::ReferenceFrame;
 use crate::task::ResetContext;
 use crate::world::RobotState;
 
-/// Lying on the belly (prone) or on the back (supine).
+/// Lying on the belly (prone), on the back (supine) or on one side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fallen {
     Prone,
     Supine,
+    /// Rolled 90 degrees, left (`true`) or right side down.
+    Side {
+        left: bool,
+    },
 }
 
-/// A fallen pose: random yaw, the base upright (prone) or upside down
-/// (supine) and lying on the ground, joints drawn uniformly (HAA up to 0.5
+/// A fallen pose: random yaw, the base upright (prone), upside down
+/// (supine) or on a side, lying on the ground, joints drawn uniformly (HAA up to 0.5
 /// rad outwards and 0.25 rad inwards, where the thigh would enter the base;
 /// HFE -1.5..2.0, KFE -2.6..-0.3 rad). Of up to 50 draws it keeps the one
 /// whose legs reach least below the base (the first with none), so the
 /// robot lies on its belly or back; it is dropped from 3 cm above the ground.
 pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) -> RobotState {
     let yaw = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-    let roll = if pose == Fallen::Supine { std::f32::consts::PI } else { 0.0 };
+    let roll = match pose {
+        Fallen::Prone => 0.0,
+        Fallen::Supine => std::f32::consts::PI,
+        // Rolling about +x by -90 degrees puts the left side (+y) down.
+        Fallen::Side { left } => {
+            if left {
+                -std::f32::consts::FRAC_PI_2
+            } else {
+                std::f32::consts::FRAC_PI_2
+            }
+        }
+    };
     let rotation = Rotation::from_rotation_z(yaw) * Rotation::from_rotation_x(roll);
     let [lo, hi] = ctx.model.base_aabb();
     let corners: Vec<Vector> = (0..8)

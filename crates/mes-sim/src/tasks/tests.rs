@@ -108,10 +108,10 @@ fn replaying_the_reference_trot_scores_high_and_random_actions_low() {
 }
 
 #[test]
-fn gait_recovery_starts_prone_and_supine() {
+fn gait_recovery_starts_prone_supine_and_on_a_side() {
     let mut e = env(Box::new(GaitRecovery::new(&reward("gait_recovery.toml")).unwrap()));
-    let (mut prone, mut supine) = (0, 0);
-    for seed in 0..20 {
+    let (mut prone, mut supine, mut side) = (0, 0, 0);
+    for seed in 0..40 {
         e.reset(Some(seed));
         // The gravity vector in the body frame: (0, 0, -1) upright, (0, 0, 1) on the back.
         let g = e.measurement().gravity[2];
@@ -119,13 +119,15 @@ fn gait_recovery_starts_prone_and_supine() {
             prone += 1;
         } else if g > 0.99 {
             supine += 1;
+        } else if g.abs() < 0.01 && e.measurement().gravity[1].abs() > 0.99 {
+            side += 1;
         } else {
-            panic!("seed {seed}: gravity z {g} is neither prone nor supine");
+            panic!("seed {seed}: gravity {:?} is neither prone, supine nor on a side", e.measurement().gravity);
         }
         let h = e.measurement().base_pos[2];
         assert!(h > 0.1 && h < 0.7, "seed {seed}: dropped from {h} m");
     }
-    assert!(prone >= 5 && supine >= 5, "{prone} prone, {supine} supine");
+    assert!(prone >= 8 && supine >= 8 && side >= 3, "{prone} prone, {supine} supine, {side} on a side");
 }
 
 #[test]

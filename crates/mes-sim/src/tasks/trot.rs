@@ -51,9 +51,9 @@ impl Trot {
     /// The imitation reward's weighted share of this step's `terms`, over
     /// its maximum (1 = perfect imitation).
     pub fn imitation_fraction(&self, terms: &[f64]) -> f64 {
-        let (w, im) = self.reward.reward().imitation().expect("checked in new");
+        let (_, im) = self.reward.reward().imitation().expect("checked in new");
         let n = self.reward.reward().task().len();
-        terms[n..n + 4].iter().sum::<f64>() / (w * im.max_total())
+        terms[n..n + 4].iter().sum::<f64>() / (self.reward.reward().imitation_scale() * im.max_total())
     }
 
     pub(crate) fn evaluate_reward(&mut self, m: &Measurement, terms: &mut [f64]) -> f64 {
