@@ -8,8 +8,10 @@ mod play;
 mod plot;
 mod run_config;
 mod select_states;
+mod ship;
 mod study;
 mod train;
+mod warm_start;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -43,6 +45,8 @@ enum Command {
     RecordReference(play::RecordArgs),
     /// Automatic state selection (Algorithms 1 and 2) with SAC in the loop.
     SelectStates(select_states::SelectArgs),
+    /// Copy a run's latest checkpoint into a shipped-expert directory (assets/experts/<name>).
+    Ship(ship::ShipArgs),
 }
 
 fn main() -> Result<()> {
@@ -57,5 +61,6 @@ fn main() -> Result<()> {
         Command::SelectStates(args) => select_states::run(&args),
         Command::Play(args) => play::run(&args),
         Command::RecordReference(args) => play::record(&args),
+        Command::Ship(args) => ship::run(&args),
     }
 }

@@ -74,6 +74,9 @@ pub struct RunConfig {
     pub sac: SacConfig,
     #[serde(default)]
     pub train: TrainConfig,
+    /// Demonstrations and behaviour cloning before the first update.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<crate::warm_start::WarmStart>,
 }
 
 pub const ENVS: [&str; 2] = ["pendulum", "quadruped"];
@@ -103,6 +106,9 @@ impl RunConfig {
         }
         self.sac.validate()?;
         self.train.validate()?;
+        if let Some(ws) = &self.warm_start {
+            ws.validate(self)?;
+        }
         // Building the env checks the selected names against its layout.
         self.make_env()
             .map_err(|e| if self.env.name == "quadruped" { e } else { anyhow!("field `env.select`: {e}") })?;

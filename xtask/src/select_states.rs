@@ -103,7 +103,7 @@ pub fn run(args: &SelectArgs) -> Result<()> {
         file.statesel.max_iterations = m;
     }
     file.statesel.validate().map_err(|e| anyhow!("{}: {e}", args.config.display()))?;
-    let mut base = RunConfig { env: file.env, sac: file.sac, train: file.train };
+    let mut base = RunConfig { env: file.env, sac: file.sac, train: file.train, warm_start: None };
     if let Some(s) = args.seed {
         base.train.seed = s;
     }

@@ -10,7 +10,7 @@ use crate::run_config::RunConfig;
 #[derive(clap::Args)]
 pub struct TrainArgs {
     /// The run config (e.g. configs/pendulum.toml).
-    #[arg(long, required_unless_present = "resume")]
+    #[arg(long, required_unless_present_any = ["resume", "resume_from"])]
     config: Option<PathBuf>,
     /// Overrides `train.seed`.
     #[arg(long)]
@@ -25,15 +25,26 @@ pub struct TrainArgs {
     #[arg(long)]
     threads: Option<usize>,
     /// Continue the run in this directory from its latest checkpoint.
-    #[arg(long, conflicts_with_all = ["config", "seed", "out"])]
+    #[arg(long, conflicts_with_all = ["config", "seed", "out", "resume_from"])]
     resume: Option<PathBuf>,
+    /// Continue training a shipped expert (e.g. assets/experts/trot) into a
+    /// new run directory `--out`; its replay buffer is refilled first.
+    #[arg(long, requires = "out", conflicts_with_all = ["config", "seed"])]
+    resume_from: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
 }
 
 pub fn train(args: &TrainArgs) -> Result<()> {
-    let (config, out, resume) = match &args.resume {
+    let adopted = match (&args.resume_from, &args.out) {
+        (Some(from), Some(out)) => {
+            crate::ship::adopt(from, out)?;
+            Some(out.clone())
+        }
+        _ => None,
+    };
+    let (config, out, resume) = match adopted.as_ref().or(args.resume.as_ref()) {
         Some(dir) => {
             let path = dir.join("config.toml");
             let mut config = RunConfig::load(&path)?;
@@ -47,7 +58,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             (config, dir.clone(), true)
         }
         None => {
-            let path = args.config.as_ref().expect("clap requires --config");
+            let path = args.config.as_ref().context("--config, --resume or --resume-from is needed")?;
             let mut config = RunConfig::load(path)?;
             if let Some(s) = args.seed {
                 config.train.seed = s;
@@ -87,6 +98,17 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
         std::fs::write(out.join("config.toml"), &toml).with_context(|| format!("writing {}", out.display()))?;
         t
     };
+    if let Some(ws) = &config.warm_start {
+        // A fresh run clones its actor; a resumed one whose checkpoint holds
+        // no replay buffer only refills it with demonstrations (so it is not
+        // bit-identical to an uninterrupted run).
+        if !resume || trainer.replay_len() == 0 {
+            let report = crate::warm_start::warm_start(config, ws, &mut trainer, !resume)?;
+            let name = if resume { "warm_start_refill.json" } else { "warm_start.json" };
+            let text = serde_json::to_string_pretty(&report)?;
+            std::fs::write(out.join(name), text).with_context(|| format!("writing {}", out.join(name).display()))?;
+        }
+    }
     trainer.run()?;
     Ok(trainer)
 }

@@ -2,3 +2,4 @@
 
 mod losses;
 mod training;
+mod warm_start;

@@ -265,7 +265,10 @@ impl Trainer {
                 ep_return += reward;
             }
             self.progress.env_steps += 1;
-            if self.progress.env_steps > self.sac.config.learning_starts as u64 {
+            // A run resumed without its buffer refills the warm-up first (with
+            // the policy's actions, as env_steps is past learning_starts).
+            let filled = self.replay.len() >= self.sac.config.learning_starts;
+            if self.progress.env_steps > self.sac.config.learning_starts as u64 && filled {
                 let t = Instant::now();
                 for _ in 0..self.sac.config.updates_per_step {
                     let batch = self.replay.sample(self.sac.config.batch_size, &mut self.rng);

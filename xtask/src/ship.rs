@@ -1,0 +1,127 @@
+//! `cargo xtask ship`: a run's latest checkpoint as a shipped expert under
+//! `assets/experts/<name>/`: the checkpoint's files (actor, critics,
+//! optimiser state, counters, run config; no replay buffer), the observation
+//! variables and action mapping in `observation.json`, and a README naming
+//! the command, seed and commit that produced it. Stage 2 of the pipeline,
+//! `evaluate` and `play` read the directory as a checkpoint, and `train
+//! --resume-from` continues training from it.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use mes_sac::resolve_checkpoint;
+
+use crate::run_config::RunConfig;
+
+#[derive(clap::Args)]
+pub struct ShipArgs {
+    /// The run directory (or checkpoint) to ship.
+    #[arg(long)]
+    run: PathBuf,
+    /// Where the expert goes, e.g. assets/experts/trot.
+    #[arg(long)]
+    out: PathBuf,
+    /// The exact command that produced the run, for the README.
+    #[arg(long)]
+    command: String,
+    /// Extra README text (e.g. what it scored).
+    #[arg(long, default_value = "")]
+    note: String,
+}
+
+/// The files of a checkpoint directory that a shipped expert holds.
+const CHECKPOINT_FILES: [&str; 8] = [
+    "state.json",
+    "config.toml",
+    "actor.safetensors",
+    "q1.safetensors",
+    "q2.safetensors",
+    "v.safetensors",
+    "v_target.safetensors",
+    "optim.safetensors",
+];
+
+pub fn run(args: &ShipArgs) -> Result<()> {
+    let ck = resolve_checkpoint(&args.run)?;
+    let config = RunConfig::load(&ck.join("config.toml"))?;
+    if ck.join("replay.safetensors").exists() {
+        eprintln!("note: the replay buffer is not shipped");
+    }
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let mut copied = Vec::new();
+    for name in CHECKPOINT_FILES {
+        let from = ck.join(name);
+        if from.exists() {
+            std::fs::copy(&from, args.out.join(name)).with_context(|| format!("copying {}", from.display()))?;
+            copied.push(name);
+        }
+    }
+    if !copied.contains(&"actor.safetensors") || !copied.contains(&"state.json") {
+        bail!("{}: not a checkpoint (no actor.safetensors / state.json)", ck.display());
+    }
+    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)?;
+    let env = config.env.quadruped()?;
+    let sim = config.env.sim_config();
+    let observation = serde_json::json!({
+        "vars": mes_env::Catalogue::layout(&env).names().collect::<Vec<_>>(),
+        "obs_dim": mes_env::Env::observation_space(&env).dim(),
+        "act_dim": mes_env::Env::action_space(&env).dim(),
+        "action": "joint targets = nominal_stance + action_scale * a, per leg joint (HAA, HFE, KFE), clamped to the joint limits",
+        "nominal_stance": sim.control.nominal_stance,
+        "action_scale": sim.control.action_scale,
+        "scaling": "observations are scaled by mes_sim::catalogue::SCALES",
+    });
+    std::fs::write(args.out.join("observation.json"), serde_json::to_string_pretty(&observation)? + "\n")?;
+    let commit = git_commit().unwrap_or_else(|| "unknown".into());
+    let readme = format!(
+        "# Shipped expert `{name}`\n\n\
+         Produced by `{command}` (seed {seed}) at commit `{commit}`; shipped from `{ck}` \
+         (epoch {epoch}, {steps} env steps) with `cargo xtask ship`.\n\n\
+         Files: the checkpoint (`state.json`, `config.toml`, actor, critics, optimiser state; no replay \
+         buffer), `observation.json` (observation variables, action mapping).\n\n\
+         - Evaluate: `cargo xtask evaluate --checkpoint {out} --suite <trot|gait_recovery>`\n\
+         - Watch: `cargo xtask play --checkpoint {out} --out DIR`\n\
+         - Train on: `cargo xtask train --resume-from {out} --out runs/<name>` (a fresh replay buffer is \
+           refilled first, so this is not bit-identical to the original run)\n\n{note}\n",
+        name = args.out.file_name().map_or("expert".into(), |n| n.to_string_lossy().into_owned()),
+        command = args.command,
+        seed = config.train.seed,
+        ck = ck.display(),
+        epoch = state.get("epoch").map_or("?".into(), |v| v.to_string()),
+        steps = state.get("env_steps").map_or("?".into(), |v| v.to_string()),
+        out = args.out.display(),
+        note = args.note,
+    );
+    std::fs::write(args.out.join("README.md"), readme)?;
+    println!("{}", serde_json::json!({"shipped": args.out.display().to_string(), "from": ck.display().to_string(), "files": copied}));
+    Ok(())
+}
+
+fn git_commit() -> Option<String> {
+    let out = std::process::Command::new("git").args(["rev-parse", "--short", "HEAD"]).output().ok()?;
+    out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
+}
+
+/// Makes `out` a run directory whose latest checkpoint is the shipped
+/// expert `dir`, for `train --resume-from`.
+pub fn adopt(dir: &Path, out: &Path) -> Result<()> {
+    let ck = resolve_checkpoint(dir)?;
+    if out.join("checkpoints/latest").exists() {
+        bail!("{} already holds a run; continue it with --resume {0}", out.display());
+    }
+    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)
+        .with_context(|| format!("parsing {}", ck.join("state.json").display()))?;
+    let epoch = state.get("epoch").and_then(|e| e.as_u64()).unwrap_or(0);
+    let name = format!("epoch-{epoch:06}");
+    let target = out.join("checkpoints").join(&name);
+    std::fs::create_dir_all(&target).with_context(|| format!("creating {}", target.display()))?;
+    for name in CHECKPOINT_FILES {
+        let from = ck.join(name);
+        if from.exists() {
+            std::fs::copy(&from, target.join(name)).with_context(|| format!("copying {}", from.display()))?;
+        }
+    }
+    std::fs::copy(ck.join("config.toml"), out.join("config.toml"))?;
+    std::fs::write(out.join("checkpoints/latest"), name)?;
+    Ok(())
+}
