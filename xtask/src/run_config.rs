@@ -178,6 +178,8 @@ mod tests {
             "locomotion/gait_recovery.toml",
             "locomotion/trot.toml",
             "locomotion/robust.toml",
+            "experts/trot.toml",
+            "experts/gait_recovery.toml",
         ] {
             let config = RunConfig::load(&dir.join(name)).unwrap();
             let back = RunConfig::parse(&config.to_toml(), Path::new(name)).unwrap();

@@ -292,11 +292,21 @@ mod tests {
         assert_eq!(loaded, ["gait_recovery", "locomotion", "stand"]);
     }
 
+    /// Weights by quantity: a `<quantity>.<label>` term adds to its quantity's.
     fn weights(reward: &Reward) -> Vec<(&str, f64)> {
-        reward.task().terms().iter().map(|t| (t.name(), t.weight())).collect()
+        let mut out: Vec<(&str, f64)> = Vec::new();
+        for t in reward.task().terms() {
+            let q = t.name().split('.').next().unwrap();
+            match out.iter_mut().find(|(n, _)| *n == q) {
+                Some((_, w)) => *w += t.weight(),
+                None => out.push((q, t.weight())),
+            }
+        }
+        out
     }
 
-    /// Table 2; `reg` (weight 1) is split evenly between joint velocity and torque.
+    /// Table 2; `reg` (weight 1) is split evenly between joint velocity and
+    /// torque; gait recovery's gravity weight (10) is split 7 gated + 3 not.
     #[test]
     fn shipped_rewards_carry_table_2_weights() {
         let load = |name: &str| Reward::load(configs_dir().join(name)).unwrap();

@@ -101,6 +101,10 @@ pub struct ContactSummary {
     pub non_foot_links_on_scene: u64,
     /// Two robot links not sharing a joint overlap.
     pub self_collision: bool,
+    /// Two leg links not sharing a joint overlap (the base not involved):
+    /// legs tangled in each other, the part of `self_collision` that gait
+    /// recovery ends on.
+    pub legs_collide: bool,
 }
 
 /// One world: the robot, its scene, and the per-step buffers.
@@ -337,7 +341,13 @@ impl World {
                         // Links sharing a joint overlap by design; the physics
                         // step skips them, `refresh_contacts` does not.
                         Some(u) if self.adjacent(link, u as usize - 1) => {}
-                        Some(_) => out.self_collision = true,
+                        Some(u) => {
+                            out.self_collision = true;
+                            let other = u as usize - 1;
+                            if link != self.base_link && other != self.base_link {
+                                out.legs_collide = true;
+                            }
+                        }
                     }
                 }
             }

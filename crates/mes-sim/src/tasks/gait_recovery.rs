@@ -14,7 +14,8 @@ use crate::task::{Measurement, Outcome, ResetContext, Task};
 use crate::world::RobotState;
 
 /// Starts prone (40%), supine (40%) or on a side (20%) with random joints;
-/// terminates on self-collision only.
+/// terminates on legs colliding with each other only (the paper: on
+/// self-collision; here a leg touching the base does not end the episode).
 #[derive(Clone, Debug)]
 pub struct GaitRecovery {
     reward: TaskReward,
@@ -67,6 +68,10 @@ impl Task for GaitRecovery {
 
     fn evaluate(&mut self, m: &Measurement, terms: &mut [f64]) -> Outcome {
         let reward = self.reward.evaluate(m, &Targets { vel: [0.0; 3], height: self.height }, None, terms);
-        Outcome { reward, terminated: m.contacts.self_collision }
+        // Legs tangled in each other only: a thigh brushing the base box is
+        // what rolling over does with this model's coarse shapes (ANYmal's
+        // hip offsets keep its thighs clear), and ending on it ended almost
+        // every get-up attempt within a few steps.
+        Outcome { reward, terminated: m.contacts.legs_collide }
     }
 }

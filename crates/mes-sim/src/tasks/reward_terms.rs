@@ -56,7 +56,10 @@ impl TaskReward {
     pub fn new(reward: Reward, file: &Path) -> Result<Self, SimError> {
         let mut quantities = Vec::new();
         for (i, term) in reward.task().terms().iter().enumerate() {
-            quantities.push(match term.name() {
+            // `<quantity>.<label>` measures the quantity again under another
+            // weight, tolerance or gate (e.g. `gravity.ungated`).
+            let quantity = term.name().split('.').next().unwrap_or_default();
+            quantities.push(match quantity {
                 "x_vel" => Quantity::Vel(0),
                 "y_vel" => Quantity::Vel(1),
                 "z_vel" => Quantity::Vel(2),
@@ -69,7 +72,7 @@ impl TaskReward {
                         file: file.display().to_string(),
                         field: format!("task.terms[{i}].name"),
                         value: format!("{other:?}"),
-                        reason: format!("not a quadruped quantity; known: {KNOWN}"),
+                        reason: format!("not a quadruped quantity (optionally `<quantity>.<label>`); known: {KNOWN}"),
                     });
                 }
             });

@@ -115,6 +115,10 @@ impl Task for RobustLocomotion {
         };
         terms.iter_mut().for_each(|t| *t *= scale);
         let reward = reward * scale;
-        Outcome { reward, terminated: m.contacts.self_collision }
+        // Legs tangled in each other only: a thigh brushing the base box is
+        // what rolling over does with this model's coarse shapes (ANYmal's
+        // hip offsets keep its thighs clear), and ending on it ended almost
+        // every get-up attempt within a few steps.
+        Outcome { reward, terminated: m.contacts.legs_collide }
     }
 }
