@@ -98,22 +98,22 @@ pub struct EvaluateArgs {
     /// directory holding `config.toml` and `actor.safetensors` (plus
     /// `actor_kind`: mlp, mela or moe; mlp when absent).
     #[arg(long)]
-    checkpoint: PathBuf,
+    pub checkpoint: PathBuf,
     #[arg(long, value_enum)]
-    suite: Suite,
+    pub suite: Suite,
     /// Episodes, at least 1 (default: 20 for trot, 50 for gait_recovery).
     #[arg(long)]
-    episodes: Option<usize>,
+    pub episodes: Option<usize>,
     /// Picks the held-out episode seeds: episode i resets with
     /// (seed ^ 0x6A09E667F3BCC909) * 0x94D049BB133111EB + i (wrapping).
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub seed: u64,
     /// Dynamics randomisation of Table 1 at full scale: training or test.
     #[arg(long, value_enum, default_value_t = Ranges::Training)]
-    ranges: Ranges,
+    pub ranges: Ranges,
     /// Episodes run on this many threads (the numbers do not depend on it).
     #[arg(long, default_value_t = 1)]
-    threads: usize,
+    pub threads: usize,
 }
 
 /// The seed of held-out evaluation episode `i`: another mixing constant

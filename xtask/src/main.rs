@@ -13,6 +13,9 @@ mod study;
 mod train;
 mod warm_start;
 
+#[cfg(test)]
+mod experts_tests;
+
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 

@@ -129,6 +129,10 @@ pub struct PipelineArgs {
     /// Use a finished run as an expert instead of training it: `NAME=RUN_DIR`.
     #[arg(long = "expert-run", value_parser = parse_reuse)]
     reuse: Vec<(String, PathBuf)>,
+    /// Use shipped experts: `DIR/<expert name>` for every expert of the
+    /// pipeline (e.g. `--experts assets/experts`); `--expert-run` wins.
+    #[arg(long)]
+    experts: Option<PathBuf>,
     /// Overrides every stage's `train.seed`.
     #[arg(long)]
     seed: Option<u64>,
@@ -142,7 +146,24 @@ fn parse_reuse(s: &str) -> Result<(String, PathBuf), String> {
 pub fn run(args: &PipelineArgs) -> Result<()> {
     let config = PipelineConfig::load(&args.config)?;
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("runs/pipeline-{}", args.profile)));
-    let options = Options { profile: args.profile.clone(), seed: args.seed, reuse: args.reuse.clone(), tweak: None };
+    let mut reuse = args.reuse.clone();
+    if let Some(dir) = &args.experts {
+        for e in &config.expert {
+            let d = dir.join(&e.name);
+            if !d.join("state.json").exists() {
+                bail!(
+                    "--experts {}: no shipped expert {:?} ({} holds no state.json)",
+                    dir.display(),
+                    e.name,
+                    d.display()
+                );
+            }
+            if !reuse.iter().any(|(n, _)| n == &e.name) {
+                reuse.push((e.name.clone(), d));
+            }
+        }
+    }
+    let options = Options { profile: args.profile.clone(), seed: args.seed, reuse, tweak: None };
     let summary = run_pipeline(&config, &out, &options)?;
     println!("{}", serde_json::to_string(&summary)?);
     Ok(())

@@ -93,7 +93,10 @@ pub fn run(args: &ShipArgs) -> Result<()> {
         note = args.note,
     );
     std::fs::write(args.out.join("README.md"), readme)?;
-    println!("{}", serde_json::json!({"shipped": args.out.display().to_string(), "from": ck.display().to_string(), "files": copied}));
+    println!(
+        "{}",
+        serde_json::json!({"shipped": args.out.display().to_string(), "from": ck.display().to_string(), "files": copied})
+    );
     Ok(())
 }
 

@@ -18,7 +18,13 @@ fn main() {
     for seed in 0..30 {
         env.reset(Some(seed));
         let g0 = env.measurement().gravity;
-        let start = if g0[2] < -0.9 { "prone" } else if g0[2] > 0.9 { "supine" } else { "side" };
+        let start = if g0[2] < -0.9 {
+            "prone"
+        } else if g0[2] > 0.9 {
+            "supine"
+        } else {
+            "side"
+        };
         let mut upright_run = 0;
         let mut done_at = None;
         let mut ret = 0.0;

@@ -1,0 +1,67 @@
+//! CI checks of issue "Locomotion experts": the shipped experts load and
+//! act (not their score: that is docs/RESULTS.md's), and a warm-started
+//! expert run trains end to end.
+
+use std::path::PathBuf;
+
+use indicatif::ProgressBar;
+
+use crate::evaluate::{EvaluateArgs, Ranges, Suite, evaluate};
+use crate::run_config::{RunConfig, workspace_root};
+
+fn expert(name: &str) -> PathBuf {
+    workspace_root().join("assets/experts").join(name)
+}
+
+#[test]
+fn shipped_experts_load_and_act_on_their_suites() {
+    for (name, suite) in [("trot", Suite::Trot), ("gait_recovery", Suite::GaitRecovery)] {
+        let dir = expert(name);
+        assert!(dir.join("state.json").exists(), "{} is not shipped", dir.display());
+        for file in ["README.md", "observation.json", "config.toml", "actor.safetensors"] {
+            assert!(dir.join(file).exists(), "{}: no {file}", dir.display());
+        }
+        let args = EvaluateArgs {
+            checkpoint: dir.clone(),
+            suite,
+            episodes: Some(2),
+            seed: 1,
+            ranges: Ranges::Training,
+            threads: 1,
+        };
+        let line = evaluate(&args, &ProgressBar::hidden()).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+        assert_eq!(v["episodes"], 2, "{line}");
+        assert!(v["steps"].as_u64().unwrap() > 2, "{name} acted: {line}");
+        for field in ["success_rate", "return_mean"] {
+            assert!(v[field].as_f64().is_some_and(f64::is_finite), "{name} {field}: {line}");
+        }
+    }
+}
+
+#[test]
+fn a_warm_started_expert_run_trains_end_to_end() {
+    let mut config = RunConfig::load(&workspace_root().join("configs/experts/trot.toml")).unwrap();
+    config.train.epochs = 1;
+    config.train.steps_per_epoch = 60;
+    config.train.eval_episodes = 1;
+    config.train.progress = false;
+    config.sac.hidden = vec![32, 32];
+    config.sac.batch_size = 32;
+    config.sac.critic_warmup_updates = 20;
+    let ws = config.warm_start.as_mut().expect("the trot expert warm-starts");
+    ws.episodes = 2;
+    ws.clone.as_mut().expect("it clones").epochs = 2;
+    config.validate().unwrap();
+    let out = std::env::temp_dir().join(format!("mes-expert-e2e-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let trainer = crate::train::train_run(&config, &out, false).unwrap();
+    assert_eq!(trainer.epoch(), 1);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("warm_start.json")).unwrap()).unwrap();
+    assert!(report["transitions"].as_u64().unwrap() >= 100, "{report}");
+    assert_eq!(report["clone_losses"].as_array().unwrap().len(), 2);
+    // 60 updates from the prefilled buffer (learning_starts 0).
+    assert_eq!(trainer.sac().updates(), 60);
+    let _ = std::fs::remove_dir_all(&out);
+}
