@@ -34,6 +34,18 @@ fn main() {
             let t = k as f64 / 25.0;
             let g = env.measurement().gravity;
             let mut q = *env.nominal_q();
+            if let Some(spec) = script.strip_prefix("pose:") {
+                // `pose:haaL,hfeL,kfeL;haaR,hfeR,kfeR[;seconds]`: held, then the nominal stance.
+                let parts: Vec<Vec<f64>> =
+                    spec.split(';').map(|p| p.split(',').map(|v| v.parse().expect("number")).collect()).collect();
+                let hold = parts.get(2).map_or(2.0, |p| p[0]);
+                if t < hold {
+                    for leg in 0..4 {
+                        let side = &parts[leg % 2];
+                        q[3 * leg..3 * leg + 3].copy_from_slice(&side[..3]);
+                    }
+                }
+            }
             match script.as_str() {
                 "tuck" if t < 1.0 => {
                     for leg in 0..4 {
