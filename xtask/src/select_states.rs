@@ -49,6 +49,10 @@ struct SelectConfig {
     train: mes_sac::TrainConfig,
     #[serde(default)]
     statesel: StateSelConfig,
+    /// Demonstrations and behaviour cloning before each training (see
+    /// `cargo xtask train`'s `[warm_start]`).
+    #[serde(default)]
+    warm_start: Option<crate::warm_start::WarmStart>,
 }
 
 /// Trains SAC on the chosen variables and hands Algorithm 2 its V and states.
@@ -103,7 +107,7 @@ pub fn run(args: &SelectArgs) -> Result<()> {
         file.statesel.max_iterations = m;
     }
     file.statesel.validate().map_err(|e| anyhow!("{}: {e}", args.config.display()))?;
-    let mut base = RunConfig { env: file.env, sac: file.sac, train: file.train, warm_start: None };
+    let mut base = RunConfig { env: file.env, sac: file.sac, train: file.train, warm_start: file.warm_start };
     if let Some(s) = args.seed {
         base.train.seed = s;
     }

@@ -66,9 +66,10 @@ pub fn run(args: &ShipArgs) -> Result<()> {
         "vars": mes_env::Catalogue::layout(&env).names().collect::<Vec<_>>(),
         "obs_dim": mes_env::Env::observation_space(&env).dim(),
         "act_dim": mes_env::Env::action_space(&env).dim(),
-        "action": "joint targets = nominal_stance + action_scale * a, per leg joint (HAA, HFE, KFE), clamped to the joint limits",
+        "action": "joint targets = nominal_stance + action_scale * a per leg joint (HAA, HFE, KFE), HAA inwards only haa_inward_scale * |a| (mes_sim::ActionMap), clamped to the joint limits",
         "nominal_stance": sim.control.nominal_stance,
         "action_scale": sim.control.action_scale,
+        "haa_inward_scale": sim.control.haa_inward_scale,
         "scaling": "observations are scaled by mes_sim::catalogue::SCALES",
     });
     std::fs::write(args.out.join("observation.json"), serde_json::to_string_pretty(&observation)? + "\n")?;

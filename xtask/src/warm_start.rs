@@ -10,10 +10,10 @@
 //! critics see the demonstrations' rewards from the first update.
 
 use anyhow::{Context, Result, bail};
-use mes_env::Env;
+use mes_env::{Env, RandomInputs, SelectObs};
 use mes_nn::seeded_rng;
 use mes_sac::{CloneConfig, Trainer};
-use mes_sim::{BaselineTrot, TrotConfig};
+use mes_sim::{BaselineTrot, QuadrupedEnv, TrotConfig};
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -55,8 +55,8 @@ impl WarmStart {
         if !(self.action_noise.is_finite() && (0.0..=1.0).contains(&self.action_noise)) {
             bail!("field `warm_start.action_noise` = {}: must be in [0, 1]", self.action_noise);
         }
-        if config.env.name != "quadruped" || config.env.random_inputs > 0 || config.env.select.is_some() {
-            bail!("field `warm_start`: needs the plain quadruped env (no random_inputs, no select)");
+        if config.env.name != "quadruped" {
+            bail!("field `warm_start`: the controllers drive the quadruped env, not {:?}", config.env.name);
         }
         if let Some(c) = &self.clone {
             c.validate()?;
@@ -79,16 +79,38 @@ pub struct WarmStartReport {
 }
 
 /// Runs the demonstrations into `trainer`'s replay buffer and, when `clone`
-/// is set and `clone_actor` asks for it, clones the actor from them.
+/// is set and `clone_actor` asks for it, clones the actor from them. The
+/// demonstration env is the run's own (random inputs and selection
+/// included); the controller reads the quadruped inside it.
 pub fn warm_start(
     config: &RunConfig,
     ws: &WarmStart,
     trainer: &mut Trainer,
     clone_actor: bool,
 ) -> Result<WarmStartReport> {
-    let mut env = config.env.quadruped()?;
+    let quad = config.env.quadruped()?;
+    let k = config.env.random_inputs;
+    match (&config.env.select, k) {
+        (None, 0) => demonstrate(config, ws, trainer, clone_actor, quad, |e| e),
+        (None, _) => demonstrate(config, ws, trainer, clone_actor, RandomInputs::new(quad, k)?, |e| e.inner()),
+        (Some(vars), 0) => demonstrate(config, ws, trainer, clone_actor, SelectObs::new(quad, vars)?, |e| e.inner()),
+        (Some(vars), _) => {
+            let env = SelectObs::new(RandomInputs::new(quad, k)?, vars)?;
+            demonstrate(config, ws, trainer, clone_actor, env, |e| e.inner().inner())
+        }
+    }
+}
+
+fn demonstrate<E: Env>(
+    config: &RunConfig,
+    ws: &WarmStart,
+    trainer: &mut Trainer,
+    clone_actor: bool,
+    mut env: E,
+    quad: fn(&E) -> &QuadrupedEnv,
+) -> Result<WarmStartReport> {
     env.begin_epoch(0);
-    let mut controller = BaselineTrot::new(env.model(), TrotConfig::default())?;
+    let mut controller = BaselineTrot::new(quad(&env).model(), TrotConfig::default())?;
     // Streams apart from training's and evaluation's episode seeds.
     let mut rng = seeded_rng(config.train.seed ^ 0x5741_524D_5354_4152);
     let (mut obs_rows, mut labels) = (Vec::new(), Vec::new());
@@ -98,7 +120,7 @@ pub fn warm_start(
         let mut obs = env.reset(Some(rng.random()));
         controller.reset();
         loop {
-            let label = controller.act(&env);
+            let label = controller.act(quad(&env));
             let executed: Vec<f32> = label
                 .iter()
                 .map(|a| {

@@ -79,6 +79,13 @@ fn main() {
             } else {
                 upright_run = 0;
             }
+            if s.terminated && std::env::var("WHY").is_ok() {
+                let c = &env.measurement().contacts;
+                eprintln!(
+                    "seed {seed}: ended at step {k}: unstable {}, legs_collide {}, self_collision {}",
+                    s.info.unstable, c.legs_collide, c.self_collision
+                );
+            }
             if s.terminated || s.truncated {
                 break;
             }

@@ -87,6 +87,10 @@ pub struct ControlConfig {
     /// KFE -2.7..0, enough to plant a foot while lying on the back, while the
     /// reference trot stays within |a| < 0.5.
     pub action_scale: [f64; 3],
+    /// How far action -1 (left legs) or +1 (right legs) turns HAA inwards,
+    /// rad (typical 0.25): further in, the feet meet under the base. See
+    /// `ActionMap`.
+    pub haa_inward_scale: f64,
     /// Fastest target change, rad/s.
     pub rate_max: f64,
     /// Low-pass on measured joint positions and velocities and on the
@@ -105,6 +109,7 @@ impl Default for ControlConfig {
             gains: PdGains { kp: 200.0, kd: 4.0 },
             nominal_stance: [0.0, 0.6, -1.2],
             action_scale: [0.72, 2.0, 1.5],
+            haa_inward_scale: 0.25,
             rate_max: 15.0,
             position_filter: rates.position_filter,
             velocity_filter: rates.velocity_filter,
@@ -150,6 +155,10 @@ impl ControlConfig {
 
     pub fn validate(&self, model: &QuadrupedModel) -> Result<(), SimError> {
         self.loop_config().validate()?;
+        let h = self.haa_inward_scale;
+        if !(h.is_finite() && h > 0.0 && h <= self.action_scale[0]) {
+            return Err(SimError::config("control.haa_inward_scale", h, "must be in (0, action_scale[0]] rad"));
+        }
         for (k, name) in LEG_JOINTS.iter().enumerate() {
             let s = self.action_scale[k];
             if !(s.is_finite() && s > 0.0 && s <= 3.2) {

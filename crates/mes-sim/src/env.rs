@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::glamx::EulerRot;
 use rapier3d::prelude::*;
 
+use crate::action_map::ActionMap;
 use crate::catalogue::{self, Catalogue as Columns};
 use crate::config::QuadrupedConfig;
 use crate::faults::Faults;
@@ -49,7 +50,7 @@ pub struct QuadrupedEnv {
     last_obs: Vec<f32>,
     m: Measurement,
     nominal_q: [f64; NUM_JOINTS],
-    scale: [f64; NUM_JOINTS],
+    map: ActionMap,
     nominal_height: f64,
     phase_period_s: f64,
     steps: usize,
@@ -111,7 +112,7 @@ impl QuadrupedEnv {
                 mass_scale: vec![1.0; links],
                 inertia_scale: vec![1.0; links],
             },
-            scale: config.control.scale(),
+            map: ActionMap::new(&config.control, &model),
             config,
             model,
             world,
@@ -188,16 +189,21 @@ impl QuadrupedEnv {
         &self.nominal_q
     }
 
+    /// The action mapping.
+    pub fn action_map(&self) -> &ActionMap {
+        &self.map
+    }
+
     /// The action that commands joint targets `q` (rad), unclamped.
     pub fn action_for_targets(&self, q: &[f64; NUM_JOINTS]) -> [f64; NUM_JOINTS] {
-        std::array::from_fn(|i| (q[i] - self.nominal_q[i]) / self.scale[i])
+        self.map.action(q)
     }
 
     /// One 400 Hz PD tick toward `action` ([-1, 1] units), without faults,
     /// pushes or a new observation: for benchmarks and controllers that run
     /// at the PD rate. The next [`Env::step`] measures as usual.
     pub fn pd_tick(&mut self, action: &[f64; NUM_JOINTS]) {
-        let targets: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.nominal_q[i] + self.scale[i] * action[i]);
+        let targets = self.map.targets(action);
         self.control.set_action(&targets).expect("finite targets of the right length");
         self.control.tick(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
     }
@@ -304,7 +310,8 @@ impl QuadrupedEnv {
 
     fn joint_pos_action_units(&self) -> Vec<f32> {
         let (q, _) = self.control.observation();
-        (0..NUM_JOINTS).map(|i| ((q[i] - self.nominal_q[i]) / self.scale[i]) as f32).collect()
+        let q: [f64; NUM_JOINTS] = q.try_into().expect("12 joints");
+        self.map.action(&q).iter().map(|&a| a as f32).collect()
     }
 }
 
@@ -396,7 +403,7 @@ impl Env for QuadrupedEnv {
         self.m.action = a;
         self.faults.apply_actuator(&mut a, &mut self.rng.actuator_faults);
         self.applied = a;
-        let targets: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.nominal_q[i] + self.scale[i] * a[i]);
+        let targets = self.map.targets(&a);
         if self.m.time_s - self.start_time_s >= self.next_push_s {
             let [x, y] = self.config.pushes.draw(&mut self.rng.pushes);
             self.world.push_base(Vector::new(x as Real, y as Real, 0.0));

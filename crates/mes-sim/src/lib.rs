@@ -14,6 +14,7 @@
 //!   is the imitation [`Reference`] and the baseline of section 6.1; [`play`]
 //!   runs it (or a policy) for a while.
 
+mod action_map;
 mod baseline_trot;
 pub mod catalogue;
 mod config;
@@ -32,6 +33,7 @@ mod task;
 pub mod tasks;
 mod world;
 
+pub use action_map::ActionMap;
 pub use baseline_trot::{BaselineTrot, TrotConfig};
 pub use config::{ControlConfig, CurriculumStage, ObservationConfig, QuadrupedConfig, RandomisationConfig};
 pub use env::QuadrupedEnv;

@@ -20,8 +20,8 @@ fn reference() -> Arc<Reference> {
 
 /// The joint targets action `a` commands, clamped to the joint limits as the PD loop does.
 fn targets(model: &QuadrupedModel, c: &ControlConfig, a: &[f64; 12]) -> [f64; 12] {
-    let (n, s) = (c.nominal_q(), c.scale());
-    std::array::from_fn(|i| (n[i] + s[i] * a[i]).clamp(model.joints()[i].lower, model.joints()[i].upper))
+    let q = ActionMap::new(c, model).targets(a);
+    std::array::from_fn(|i| q[i].clamp(model.joints()[i].lower, model.joints()[i].upper))
 }
 
 #[test]
@@ -46,7 +46,7 @@ fn one_action_box_covers_the_reference_trot_and_feet_above_the_hips() {
     for (leg, h) in highest.iter().enumerate() {
         assert!(*h > 0.15, "leg {leg}: a foot reaches only {h:.3} m above the hip plane");
     }
-    let old = ControlConfig { action_scale: [0.4, 0.8, 0.8], ..c.clone() };
+    let old = ControlConfig { action_scale: [0.4, 0.8, 0.8], haa_inward_scale: 0.4, ..c.clone() };
     let old_highest = (0..25)
         .map(|k| {
             let a: [f64; 12] = std::array::from_fn(|i| [0.0, grid[k / 5], grid[k % 5]][i % 3]);
@@ -56,10 +56,10 @@ fn one_action_box_covers_the_reference_trot_and_feet_above_the_hips() {
         .fold(f64::NEG_INFINITY, f64::max);
     assert!(old_highest < 0.0, "the old box should not reach: {old_highest}");
     // The reference trot needs only a small part of the box, so trotting keeps resolution.
-    let (n, s) = (c.nominal_q(), c.scale());
+    let map = ActionMap::new(&c, &model);
     for f in reference().frames() {
-        for i in 0..12 {
-            let a = (f.q[i] - n[i]) / s[i];
+        let a = map.action(&f.q);
+        for (i, a) in a.iter().enumerate() {
             assert!(a.abs() < 0.5, "reference phase {}: joint {i} needs action {a}", f.phase);
         }
     }
@@ -107,15 +107,17 @@ fn observations_are_scaled_to_order_one() {
 fn the_smoothness_joint_positions_are_those_the_action_was_chosen_on() {
     // Eq. 5 pulls mu(s_t) towards q_t; the step's info must carry q_t, not q_{t+1}.
     let mut env = trot_env(&["joint_pos"]);
-    let scale = ControlConfig::default().scale();
+    let map = *env.action_map();
     let mut obs = env.reset(Some(1));
     let mut moved = 0;
     for k in 0..20 {
         let a: Vec<f32> = (0..12).map(|i| if (k / 5 + i) % 2 == 0 { 0.3 } else { -0.3 }).collect();
         let s = env.step(&a);
+        // Observed joint positions are offsets from the stance: back to rad, then to action units.
+        let units = |o: &[f32]| map.action(&std::array::from_fn(|i| o[i] as f64 + map.nominal()[i]));
+        let (before_all, after_all) = (units(&obs), units(&s.obs));
         for i in 0..12 {
-            let before = obs[i] as f64 / scale[i];
-            let after = s.obs[i] as f64 / scale[i];
+            let (before, after) = (before_all[i], after_all[i]);
             let q = s.info.joint_pos_action_units[i] as f64;
             assert!((q - before).abs() < 1e-5, "step {k} joint {i}: info {q}, q_t {before}, q_t+1 {after}");
             if (after - before).abs() > 1e-3 {

@@ -101,9 +101,10 @@ pub struct ContactSummary {
     pub non_foot_links_on_scene: u64,
     /// Two robot links not sharing a joint overlap.
     pub self_collision: bool,
-    /// Two leg links not sharing a joint overlap (the base not involved):
-    /// legs tangled in each other, the part of `self_collision` that gait
-    /// recovery ends on.
+    /// Links of two different legs overlap: legs tangled in each other, the
+    /// part of `self_collision` that gait recovery ends on (a fully folded
+    /// knee touching its own hip, or a thigh the base box, does not count:
+    /// the joint limits allow both with these coarse shapes).
     pub legs_collide: bool,
 }
 
@@ -115,6 +116,9 @@ pub struct World {
     pub(crate) colliders: Vec<Vec<ColliderHandle>>,
     pub(crate) joints: Vec<JointRt>,
     pub(crate) base_link: usize,
+    /// The leg (by the link name's `LF_`/`RF_`/`LH_`/`RH_` prefix) of each
+    /// link; `None` for the base.
+    leg_of: Vec<Option<usize>>,
     feet: [ColliderHandle; 4],
     foot_link: [usize; 4],
     /// Nominal mass properties per link, which randomisation scales.
@@ -213,6 +217,11 @@ impl World {
             colliders,
             joints,
             base_link: model.base_link(),
+            leg_of: model
+                .link_names()
+                .iter()
+                .map(|n| ["LF_", "RF_", "LH_", "RH_"].iter().position(|p| n.starts_with(p)))
+                .collect(),
             feet,
             foot_link,
             nominal_mass,
@@ -344,7 +353,9 @@ impl World {
                         Some(u) => {
                             out.self_collision = true;
                             let other = u as usize - 1;
-                            if link != self.base_link && other != self.base_link {
+                            if let (Some(a), Some(b)) = (self.leg_of[link], self.leg_of[other])
+                                && a != b
+                            {
                                 out.legs_collide = true;
                             }
                         }

@@ -64,6 +64,11 @@ pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) 
                 _ => rng.random_range(-2.6..=-0.3),
             }
         });
+        // Legs within a few centimetres of each other meet as soon as the
+        // robot settles (the legs-collide termination on the first steps).
+        if legs_near_each_other(ctx, &draw, 0.08) {
+            continue;
+        }
         let mut legs_lowest = f32::INFINITY;
         for leg in 0..4 {
             if let Some(g) = LegGeometry::new(ctx.model, leg) {
@@ -89,6 +94,27 @@ pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) 
         q,
         qdot: [0.0; 12],
     }
+}
+
+/// Whether points along two different legs (hip to knee to foot, in the
+/// base frame) come closer than `margin`, m.
+fn legs_near_each_other(ctx: &ResetContext<'_>, q: &[f64; 12], margin: f64) -> bool {
+    let mut points: Vec<(usize, [f64; 3])> = Vec::new();
+    for leg in 0..4 {
+        let Some(g) = LegGeometry::new(ctx.model, leg) else { continue };
+        let lq = [q[3 * leg], q[3 * leg + 1], q[3 * leg + 2]];
+        let (hip, knee, foot) = (g.hip, g.knee(lq), g.forward(lq));
+        for k in 0..=4 {
+            let t = k as f64 / 4.0;
+            points.push((leg, std::array::from_fn(|i| hip[i] + t * (knee[i] - hip[i]))));
+            points.push((leg, std::array::from_fn(|i| knee[i] + t * (foot[i] - knee[i]))));
+        }
+    }
+    points.iter().enumerate().any(|(a, (la, pa))| {
+        points[a + 1..].iter().any(|(lb, pb)| {
+            la != lb && (0..3).map(|i| (pa[i] - pb[i]) * (pa[i] - pb[i])).sum::<f64>() < margin * margin
+        })
+    })
 }
 
 /// The robot in reference frame `f`: its joints, its base height (+5 mm)
