@@ -74,10 +74,57 @@ pub(crate) fn save(t: &Trainer, dir: &Path) -> Result<(), SacError> {
     let name = format!("epoch-{:06}", t.progress.epoch);
     let tmp = dir.join(format!("{name}.tmp"));
     let final_dir = dir.join(&name);
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(io_err(&tmp))?;
+    write_into(t, &tmp)?;
+    if final_dir.exists() {
+        std::fs::remove_dir_all(&final_dir).map_err(io_err(&final_dir))?;
     }
-    std::fs::create_dir_all(&tmp).map_err(io_err(&tmp))?;
+    std::fs::rename(&tmp, &final_dir).map_err(io_err(&final_dir))?;
+    write_atomic(&dir.join("latest"), name.as_bytes())?;
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let path = entry.map_err(io_err(dir))?.path();
+        let stale =
+            path.is_dir() && path.file_name().is_some_and(|n| n.to_string_lossy().starts_with("epoch-") && *n != *name);
+        if stale {
+            std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
+        }
+    }
+    Ok(())
+}
+
+/// The evaluation return of `dir/best` (see [`save_best`]), if any.
+pub(crate) fn best_score(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join("best").join("score.json")).ok()?;
+    serde_json::from_str::<serde_json::Value>(&text).ok()?.get("eval_return_mean")?.as_f64()
+}
+
+/// Writes `t` as `dir/best` (replacing it; `score.json` names the epoch and
+/// its evaluation return): the checkpoint `train.keep_best` keeps.
+pub(crate) fn save_best(t: &Trainer, dir: &Path, eval_return_mean: f64) -> Result<(), SacError> {
+    let tmp = dir.join("best.tmp");
+    write_into(t, &tmp)?;
+    let score = serde_json::json!({"epoch": t.progress.epoch, "env_steps": t.progress.env_steps, "eval_return_mean": eval_return_mean});
+    write_atomic(&tmp.join("score.json"), score.to_string().as_bytes())?;
+    let best = dir.join("best");
+    let old = dir.join("best.old");
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(io_err(&old))?;
+    }
+    if best.exists() {
+        std::fs::rename(&best, &old).map_err(io_err(&best))?;
+    }
+    std::fs::rename(&tmp, &best).map_err(io_err(&best))?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(io_err(&old))?;
+    }
+    Ok(())
+}
+
+/// Writes every file of a checkpoint of `t` into the fresh directory `tmp`.
+fn write_into(t: &Trainer, tmp: &Path) -> Result<(), SacError> {
+    if tmp.exists() {
+        std::fs::remove_dir_all(tmp).map_err(io_err(tmp))?;
+    }
+    std::fs::create_dir_all(tmp).map_err(io_err(tmp))?;
     let sac = &t.sac;
     sac.actor.save(&tmp.join("actor.safetensors"))?;
     mes_nn::save(&sac.q1, &tmp.join("q1.safetensors"))?;
@@ -132,19 +179,6 @@ pub(crate) fn save(t: &Trainer, dir: &Path) -> Result<(), SacError> {
     let json = serde_json::to_string_pretty(&state).expect("state serialises");
     write_atomic(&tmp.join("state.json"), json.as_bytes())?;
     write_atomic(&tmp.join("config.toml"), t.config_toml.as_bytes())?;
-    if final_dir.exists() {
-        std::fs::remove_dir_all(&final_dir).map_err(io_err(&final_dir))?;
-    }
-    std::fs::rename(&tmp, &final_dir).map_err(io_err(&final_dir))?;
-    write_atomic(&dir.join("latest"), name.as_bytes())?;
-    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
-        let path = entry.map_err(io_err(dir))?.path();
-        let stale =
-            path.is_dir() && path.file_name().is_some_and(|n| n.to_string_lossy().starts_with("epoch-") && *n != *name);
-        if stale {
-            std::fs::remove_dir_all(&path).map_err(io_err(&path))?;
-        }
-    }
     Ok(())
 }
 

@@ -160,6 +160,10 @@ pub struct TrainConfig {
     pub checkpoint_every: usize,
     /// Store the replay buffer in checkpoints, for bit-identical resumption.
     pub checkpoint_replay: bool,
+    /// Also keep `OUT/checkpoints/best/`, the checkpoint of the epoch with
+    /// the highest evaluation return so far (on the run's own evaluation
+    /// seeds: select on it, then test on held-out ones).
+    pub keep_best: bool,
     /// Draw a progress bar on the terminal.
     pub progress: bool,
     /// Threads of the update (`mes_nn::set_threads`, `Sac::set_threads`):
@@ -178,6 +182,7 @@ impl Default for TrainConfig {
             eval_episodes: 10,
             checkpoint_every: 1,
             checkpoint_replay: true,
+            keep_best: false,
             progress: true,
             threads: 2,
         }

@@ -211,6 +211,12 @@ impl Trainer {
             if (every > 0 && self.progress.epoch.is_multiple_of(every)) || self.progress.epoch == total {
                 crate::checkpoint::save(self, &self.out.join("checkpoints"))?;
             }
+            if let (true, Some(r)) = (self.train.keep_best, row.eval_return_mean) {
+                let dir = self.out.join("checkpoints");
+                if crate::checkpoint::best_score(&dir).is_none_or(|b| r > b) {
+                    crate::checkpoint::save_best(self, &dir, r)?;
+                }
+            }
             last = Some(row);
         }
         bar.finish_and_clear();

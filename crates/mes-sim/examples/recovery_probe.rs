@@ -18,6 +18,20 @@ fn main() {
     for seed in 0..30 {
         env.reset(Some(seed));
         let g0 = env.measurement().gravity;
+        if std::env::var("WHY").is_ok() {
+            let q = env.measurement().q;
+            let model = env.model();
+            let legs: Vec<_> = (0..4).map(|l| mes_sim::kinematics::LegGeometry::new(model, l).unwrap()).collect();
+            for (l, g) in legs.iter().enumerate() {
+                let lq = [q[3 * l], q[3 * l + 1], q[3 * l + 2]];
+                eprintln!(
+                    "seed {seed} leg {l}: q {lq:.2?} hip {:.2?} knee {:.2?} foot {:.2?}",
+                    g.hip,
+                    g.knee(lq),
+                    g.forward(lq)
+                );
+            }
+        }
         let start = if g0[2] < -0.9 {
             "prone"
         } else if g0[2] > 0.9 {

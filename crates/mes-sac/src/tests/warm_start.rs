@@ -137,3 +137,61 @@ fn a_resume_without_its_buffer_refills_the_warm_up_before_updating() {
     assert!((50..=52).contains(&resumed), "{resumed} updates in the resumed epoch");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn keep_best_keeps_the_checkpoint_of_the_best_evaluation() {
+    let out = std::env::temp_dir().join(format!("mes-sac-best-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let train = TrainConfig {
+        seed: 4,
+        epochs: 4,
+        steps_per_epoch: 200,
+        eval_episodes: 2,
+        keep_best: true,
+        progress: false,
+        ..TrainConfig::default()
+    };
+    let env = || -> Box<dyn Env> { Box::new(Pendulum::v1()) };
+    let mut t = Trainer::new(small(), train, env(), env(), &out, String::new()).unwrap();
+    let mut best = (f64::NEG_INFINITY, 0);
+    while t.epoch() < 4 {
+        let row = t.run_epoch().unwrap();
+        let r = row.eval_return_mean.unwrap();
+        if r > best.0 {
+            best = (r, row.epoch);
+        }
+        // What `run` does after each epoch.
+        let dir = out.join("checkpoints");
+        if crate::checkpoint::best_score(&dir).is_none_or(|b| r > b) {
+            crate::checkpoint::save_best(&t, &dir, r).unwrap();
+        }
+    }
+    let score: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoints/best/score.json")).unwrap()).unwrap();
+    assert_eq!(score["epoch"], best.1);
+    assert_eq!(score["eval_return_mean"].as_f64().unwrap(), best.0);
+    let (actor, _) = crate::load_actor(&out.join("checkpoints/best")).unwrap();
+    assert_eq!(actor.kind(), "mlp");
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn run_keeps_best_beside_latest() {
+    let out = std::env::temp_dir().join(format!("mes-sac-best-run-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let train = TrainConfig {
+        seed: 4,
+        epochs: 2,
+        steps_per_epoch: 150,
+        eval_episodes: 1,
+        keep_best: true,
+        progress: false,
+        ..TrainConfig::default()
+    };
+    let env = || -> Box<dyn Env> { Box::new(Pendulum::v1()) };
+    let mut t = Trainer::new(small(), train, env(), env(), &out, String::new()).unwrap();
+    t.run().unwrap();
+    assert!(out.join("checkpoints/best/state.json").exists());
+    assert!(out.join("checkpoints/latest").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
