@@ -65,3 +65,24 @@ fn a_warm_started_expert_run_trains_end_to_end() {
     assert_eq!(trainer.sac().updates(), 60);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn training_resumes_from_a_shipped_expert_refilling_its_buffer_first() {
+    let dir = expert("gait_recovery");
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap();
+    let (epoch, updates) = (state["epoch"].as_u64().unwrap() as usize, state["updates"].as_u64().unwrap());
+    let out = std::env::temp_dir().join(format!("mes-resume-from-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    crate::ship::adopt(&dir, &out).unwrap();
+    let mut config = RunConfig::load(&out.join("config.toml")).unwrap();
+    config.train.epochs = epoch + 1;
+    config.train.progress = false;
+    let trainer = crate::train::train_run(&config, &out, true).unwrap();
+    assert_eq!(trainer.epoch(), epoch + 1);
+    // learning_starts (5000) exceeds one epoch: the fresh buffer is only refilled.
+    assert!(config.sac.learning_starts > config.train.steps_per_epoch);
+    assert_eq!(trainer.sac().updates(), updates, "no update before the buffer is refilled");
+    assert!(crate::ship::adopt(&dir, &out).is_err(), "an existing run is not overwritten");
+    let _ = std::fs::remove_dir_all(&out);
+}
