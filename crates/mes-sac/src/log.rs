@@ -104,6 +104,67 @@ impl EpochLog {
     }
 }
 
+impl EpochLog {
+    /// Drops every row of an epoch after `epoch` from both files (rewritten
+    /// atomically): a run killed after logging an epoch but before its
+    /// checkpoint logs that epoch again when resumed, and a fresh run
+    /// (`epoch` 0) into a directory with the logs of a run that never
+    /// checkpointed starts them anew. Returns how many rows were dropped.
+    pub fn truncate_after(&self, epoch: usize) -> Result<usize, SacError> {
+        let mut dropped = 0;
+        if let Some(text) = read_if_exists(&self.csv)? {
+            let mut lines = text.lines();
+            let mut kept = String::new();
+            if let Some(header) = lines.next() {
+                kept.push_str(header);
+                kept.push('\n');
+            }
+            for line in lines {
+                let e = line.split(',').next().and_then(|c| c.parse::<f64>().ok());
+                if e.is_some_and(|e| e <= epoch as f64) {
+                    kept.push_str(line);
+                    kept.push('\n');
+                } else {
+                    dropped += 1;
+                }
+            }
+            rewrite(&self.csv, if epoch == 0 { "" } else { &kept })?;
+        }
+        if let Some(text) = read_if_exists(&self.jsonl)? {
+            let kept: String = text
+                .lines()
+                .filter(|l| {
+                    let e = serde_json::from_str::<serde_json::Value>(l).ok().and_then(|v| v.get("epoch")?.as_f64());
+                    e.is_some_and(|e| e <= epoch as f64)
+                })
+                .map(|l| format!("{l}\n"))
+                .collect();
+            rewrite(&self.jsonl, &kept)?;
+        }
+        Ok(dropped)
+    }
+}
+
+fn read_if_exists(path: &Path) -> Result<Option<String>, SacError> {
+    match std::fs::read_to_string(path) {
+        Ok(t) => Ok(Some(t)),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(source) => Err(SacError::Io { path: path.to_path_buf(), source }),
+    }
+}
+
+/// Replaces `path` by `text` atomically; an empty text removes the file (so
+/// the next append writes the header).
+fn rewrite(path: &Path, text: &str) -> Result<(), SacError> {
+    let io = |source| SacError::Io { path: path.to_path_buf(), source };
+    if text.is_empty() {
+        return std::fs::remove_file(path).map_err(io);
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
 fn append(path: &Path, text: &str) -> Result<(), SacError> {
     let io = |source| SacError::Io { path: path.to_path_buf(), source };
     let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(io)?;

@@ -194,6 +194,11 @@ impl Trainer {
 
     /// Runs epochs until `train.epochs` are done; returns the last epoch's row.
     pub fn run(&mut self) -> Result<Option<EpochRow>, SacError> {
+        // The logs hold exactly the epochs the checkpoint (or a fresh start) has.
+        let dropped = self.log.truncate_after(self.progress.epoch)?;
+        if dropped > 0 && self.train.progress {
+            eprintln!("{}: dropped {dropped} log rows past epoch {}", self.out.display(), self.progress.epoch);
+        }
         let total = self.train.epochs;
         let bar = if self.train.progress { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
         bar.set_style(

@@ -50,6 +50,41 @@ fn fingerprint(t: &Trainer) -> Vec<u32> {
 }
 
 #[test]
+fn logs_hold_each_epoch_once_after_a_kill_between_log_and_checkpoint() {
+    let cfg = small(Variant::ValueNet, ActorKind::Mlp);
+    let straight_dir = tmp("log-straight");
+    trainer(&cfg, &straight_dir).run().unwrap();
+    let epochs = |d: &Path| -> Vec<String> {
+        let text = std::fs::read_to_string(d.join("log.csv")).unwrap();
+        text.lines().skip(1).map(|l| l.split(',').next().unwrap().to_owned()).collect()
+    };
+    let jsonl_rows = |d: &Path| std::fs::read_to_string(d.join("log.jsonl")).unwrap().lines().count();
+    // Killed after epoch 3 was logged but before its checkpoint (every 2 epochs).
+    let dir = tmp("log-killed");
+    let mut first = trainer(&(cfg.0.clone(), TrainConfig { epochs: 2, ..cfg.1.clone() }), &dir);
+    first.run().unwrap();
+    first.run_epoch().unwrap();
+    drop(first);
+    assert_eq!(epochs(&dir), ["1", "2", "3"]);
+    let mut resumed = Trainer::resume(cfg.0.clone(), cfg.1.clone(), env(), env(), &dir, String::new()).unwrap();
+    resumed.run().unwrap();
+    assert_eq!(epochs(&dir), ["1", "2", "3", "4"], "epoch 3 logged once");
+    assert_eq!(jsonl_rows(&dir), 4);
+    assert_eq!(epochs(&straight_dir), epochs(&dir));
+    // A fresh run into a directory whose run never checkpointed starts its logs anew.
+    let stale = tmp("log-stale");
+    trainer(&(cfg.0.clone(), TrainConfig { epochs: 1, checkpoint_every: 0, ..cfg.1.clone() }), &stale)
+        .run_epoch()
+        .unwrap();
+    trainer(&cfg, &stale).run().unwrap();
+    assert_eq!(epochs(&stale), ["1", "2", "3", "4"]);
+    assert_eq!(jsonl_rows(&stale), 4);
+    for d in [straight_dir, dir, stale] {
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}
+
+#[test]
 fn two_epochs_resume_two_epochs_equals_four_straight() {
     for (variant, actor) in [
         (Variant::ValueNet, ActorKind::Mlp),
