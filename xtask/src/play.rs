@@ -71,6 +71,9 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
 }
 
 pub fn run(args: &PlayArgs) -> Result<()> {
+    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
+        bail!("--seconds {}: must be in (0, 3600]", args.seconds);
+    }
     let (name, summary, trace) = match (&args.controller, &args.checkpoint) {
         (Some(controller), None) => {
             if controller != "baseline-trot" {

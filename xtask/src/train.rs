@@ -88,6 +88,13 @@ pub fn train(args: &TrainArgs) -> Result<()> {
 
 /// Trains (or resumes) one run into `out` and returns the trainer.
 pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer> {
+    let steps = config.train.epochs.saturating_mul(config.train.steps_per_epoch);
+    if config.sac.learning_starts >= steps {
+        eprintln!(
+            "warning: sac.learning_starts = {} covers the whole run ({} epochs x {} steps): the policy is never updated",
+            config.sac.learning_starts, config.train.epochs, config.train.steps_per_epoch
+        );
+    }
     let toml = config.to_toml();
     let (env, eval_env) = (config.make_env()?, config.make_env()?);
     let mut trainer = if resume {
@@ -155,6 +162,9 @@ pub struct EvalArgs {
 }
 
 pub fn eval(args: &EvalArgs) -> Result<()> {
+    if args.episodes == 0 {
+        bail!("--episodes 0: evaluate at least one episode");
+    }
     let (actor, ck) = load_actor(&args.checkpoint)?;
     let config = RunConfig::load(&ck.join("config.toml"))?;
     let mut env = config.make_env()?;

@@ -197,8 +197,8 @@ impl TrainConfig {
         if self.steps_per_epoch == 0 {
             return Err(config_error("train.steps_per_epoch", 0, "must be positive"));
         }
-        if self.threads == 0 {
-            return Err(config_error("train.threads", 0, "must be at least 1"));
+        if self.threads == 0 || self.threads > 256 {
+            return Err(config_error("train.threads", self.threads, "must be in [1, 256]"));
         }
         if self.eval_every > 0 && self.eval_episodes == 0 {
             return Err(config_error("train.eval_episodes", 0, "must be positive when evaluating"));
