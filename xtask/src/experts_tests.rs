@@ -86,3 +86,12 @@ fn training_resumes_from_a_shipped_expert_refilling_its_buffer_first() {
     assert!(crate::ship::adopt(&dir, &out).is_err(), "an existing run is not overwritten");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn an_actor_of_another_shape_is_an_error_naming_the_checkpoint() {
+    let (actor, dir) = mes_sac::load_actor(&expert("trot")).unwrap();
+    crate::play::check_actor_fits(&actor, 48, 12, &dir).unwrap();
+    // The gait-recovery env observes 46 values.
+    let err = crate::play::check_actor_fits(&actor, 46, 12, &dir).unwrap_err().to_string();
+    assert!(err.contains("assets/experts/trot") && err.contains("48") && err.contains("46"), "{err}");
+}

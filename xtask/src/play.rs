@@ -96,6 +96,7 @@ pub fn run(args: &PlayArgs) -> Result<()> {
             spec.sim = Some(sim);
             let mut env = spec.quadruped()?;
             let space = mes_env::Env::action_space(&env).clone();
+            check_actor_fits(&actor, mes_env::Env::observation_space(&env).dim(), space.dim(), &dir)?;
             let mut ws = PolicyWorkspace::new(&actor);
             let d = space.dim();
             let (mut raw, mut a) = (vec![0.0f32; 2 * d], vec![0.0f32; d]);
@@ -245,5 +246,21 @@ pub fn record(args: &RecordArgs) -> Result<()> {
             "seed": args.seed,
         })
     );
+    Ok(())
+}
+
+/// An actor of another run's shape is an error naming the checkpoint, not a
+/// panic inside mes-nn.
+pub fn check_actor_fits(actor: &mes_sac::PolicyNet, obs_dim: usize, act_dim: usize, dir: &Path) -> Result<()> {
+    use mes_nn::Network;
+    if actor.input_dim() != obs_dim || actor.output_dim() != 2 * act_dim {
+        bail!(
+            "{}: the actor reads {} values and writes {}, the env observes {obs_dim} and acts with {act_dim} (needs {} outputs)",
+            dir.display(),
+            actor.input_dim(),
+            actor.output_dim(),
+            2 * act_dim
+        );
+    }
     Ok(())
 }

@@ -122,6 +122,18 @@ impl SacConfig {
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return Err(config_error("sac.hidden", format!("{:?}", self.hidden), "needs at least one positive size"));
         }
+        // Five networks of this shape and their Adam moments must fit in memory:
+        // 8192 units a layer is 67M weights (~4 GB with all copies), far above the paper's 256.
+        if self.hidden.iter().any(|&h| h > 8192) || self.hidden.len() > 16 {
+            return Err(config_error(
+                "sac.hidden",
+                format!("{:?}", self.hidden),
+                "at most 16 layers of at most 8192 units (larger networks do not fit in memory)",
+            ));
+        }
+        if self.buffer_size > 50_000_000 {
+            return Err(config_error("sac.buffer_size", self.buffer_size, "at most 50 000 000 transitions"));
+        }
         if let ActorKind::Mela { experts } | ActorKind::Moe { experts } = self.actor
             && experts == 0
         {
