@@ -80,6 +80,14 @@ impl QuadrupedModel {
         let model_err = |message: String| SimError::Model { path: path.into(), message };
         // Parse with urdf-rs first so syntax errors read as such; the loader panics on none of them then.
         let parsed = urdf_rs::read_from_string(text).map_err(|e| urdf_err(e.to_string()))?;
+        // rapier3d-urdf panics on a joint naming a link that does not exist.
+        for joint in &parsed.joints {
+            for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
+                if !parsed.links.iter().any(|l| &l.name == link) {
+                    return Err(urdf_err(format!("joint `{}`: {role} link `{link}` does not exist", joint.name)));
+                }
+            }
+        }
         let options = UrdfLoaderOptions {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..UrdfLoaderOptions::default()
@@ -313,5 +321,10 @@ mod tests {
         let err = QuadrupedModel::from_urdf_str(&text.replace("LF_FOOT", "LF_TOE"), p).unwrap_err().to_string();
         assert!(err.contains("LF_FOOT"), "{err}");
         assert!(QuadrupedModel::load("does/not/exist.urdf").unwrap_err().to_string().contains("does/not/exist.urdf"));
+        // A joint naming a missing link panicked inside rapier3d-urdf.
+        let bad = text.replacen("<child link=\"LF_SHANK\"/>", "<child link=\"LF_SHIN\"/>", 1);
+        assert_ne!(bad, text, "the test edits a child link");
+        let err = QuadrupedModel::from_urdf_str(&bad, p).unwrap_err().to_string();
+        assert!(err.contains("bad.urdf") && err.contains("child link `LF_SHIN` does not exist"), "{err}");
     }
 }
