@@ -230,7 +230,28 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
             }
             None => None,
         };
+        if let Some(r) = &reused {
+            // A reused run must be of the expert's task (a trot run is no gait-recovery expert).
+            let kind = |c: &RunConfig| c.env.task.as_ref().map(|t| std::mem::discriminant(t));
+            if kind(r) != kind(run) || r.env.name != run.env.name {
+                bail!(
+                    "expert {}: the reused run is of task {:?}, the expert's config ({}) of {:?}",
+                    spec.name,
+                    r.env.task.as_ref().map(task_name),
+                    spec.config.display(),
+                    run.env.task.as_ref().map(task_name)
+                );
+            }
+        }
         let run = reused.as_ref().unwrap_or(run);
+        // MES blends actions or weights: every expert must map actions to joints as stage 2 does.
+        if run.env.sim_config().control != stage2.env.sim_config().control {
+            bail!(
+                "expert {}: its `env.sim.control` (action mapping, PD loop) differs from stage 2's ({})",
+                spec.name,
+                config.stage2.config.display()
+            );
+        }
         expert_inputs.push(check_expert(&spec.name, run, stage2_env.as_ref(), &expert_configs[0], config)?);
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
@@ -591,6 +612,18 @@ mod tests {
     }
 
     #[test]
+    fn a_reused_run_of_another_task_is_refused_before_stage_one() {
+        let config = PipelineConfig::load(&workspace_root().join("configs/pipeline/robust_locomotion.toml")).unwrap();
+        let out = std::env::temp_dir().join(format!("mes-pipeline-wrong-task-{}", std::process::id()));
+        let trot = workspace_root().join("assets/experts/trot");
+        let options = Options { profile: "quick".into(), reuse: vec![("gait_recovery".into(), trot)], ..small() };
+        let err = format!("{:#}", run_pipeline(&config, &out, &options).unwrap_err());
+        assert!(err.contains("expert gait_recovery") && err.contains("\"trot\""), "{err}");
+        assert!(!out.join("experts").exists(), "nothing trained");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
+    #[test]
     fn bad_pipelines_fail_before_anything_trains_and_say_where() {
         let out = std::env::temp_dir().join(format!("mes-pipeline-bad-{}", std::process::id()));
         let config = pendulum_pipeline("mela");
@@ -620,5 +653,15 @@ mod tests {
         let err = blend.validate().unwrap_err();
         assert!(err.to_string().contains("stage2.blend") && err.to_string().contains("average"), "{err}");
         let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+fn task_name(t: &mes_sim::tasks::TaskConfig) -> &'static str {
+    use mes_sim::tasks::TaskConfig as T;
+    match t {
+        T::Stand { .. } => "stand",
+        T::GaitRecovery { .. } => "gait_recovery",
+        T::Trot { .. } => "trot",
+        T::RobustLocomotion { .. } => "robust_locomotion",
     }
 }
