@@ -232,7 +232,7 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
         };
         if let Some(r) = &reused {
             // A reused run must be of the expert's task (a trot run is no gait-recovery expert).
-            let kind = |c: &RunConfig| c.env.task.as_ref().map(|t| std::mem::discriminant(t));
+            let kind = |c: &RunConfig| c.env.task.as_ref().map(std::mem::discriminant);
             if kind(r) != kind(run) || r.env.name != run.env.name {
                 bail!(
                     "expert {}: the reused run is of task {:?}, the expert's config ({}) of {:?}",
