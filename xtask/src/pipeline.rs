@@ -519,6 +519,16 @@ fn gate_usage(actor: &PolicyNet, states: &[Vec<f32>], experts: &[ExpertPolicy]) 
     serde_json::json!({"steps": states.len(), "experts": rows})
 }
 
+fn task_name(t: &mes_sim::tasks::TaskConfig) -> &'static str {
+    use mes_sim::tasks::TaskConfig as T;
+    match t {
+        T::Stand { .. } => "stand",
+        T::GaitRecovery { .. } => "gait_recovery",
+        T::Trot { .. } => "trot",
+        T::RobustLocomotion { .. } => "robust_locomotion",
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -653,15 +663,5 @@ mod tests {
         let err = blend.validate().unwrap_err();
         assert!(err.to_string().contains("stage2.blend") && err.to_string().contains("average"), "{err}");
         let _ = std::fs::remove_dir_all(&out);
-    }
-}
-
-fn task_name(t: &mes_sim::tasks::TaskConfig) -> &'static str {
-    use mes_sim::tasks::TaskConfig as T;
-    match t {
-        T::Stand { .. } => "stand",
-        T::GaitRecovery { .. } => "gait_recovery",
-        T::Trot { .. } => "trot",
-        T::RobustLocomotion { .. } => "robust_locomotion",
     }
 }
