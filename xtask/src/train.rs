@@ -105,6 +105,12 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
         std::fs::write(out.join("config.toml"), &toml).with_context(|| format!("writing {}", out.display()))?;
         t
     };
+    // Fail now, not after an epoch of training, when checkpoints cannot be written.
+    let probe = out.join("checkpoints").join(".writable");
+    std::fs::create_dir_all(out.join("checkpoints"))
+        .and_then(|()| std::fs::write(&probe, b""))
+        .and_then(|()| std::fs::remove_file(&probe))
+        .with_context(|| format!("{}: checkpoints cannot be written there", out.join("checkpoints").display()))?;
     if let Some(ws) = &config.warm_start {
         // A fresh run clones its actor; a resumed one whose checkpoint holds
         // no replay buffer only refills it with demonstrations (so it is not
