@@ -9,6 +9,8 @@ use thiserror::Error;
 pub enum SimError {
     #[error("{path}: cannot read: {source}")]
     Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: cannot write: {source}")]
+    Write { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a valid URDF: {message}")]
     Urdf { path: PathBuf, message: String },
     /// The URDF parsed but is not the robot this env expects.

@@ -158,7 +158,7 @@ impl Reference {
     }
 
     pub fn save(&self, path: &Path) -> Result<(), SimError> {
-        std::fs::write(path, self.to_csv()).map_err(|source| SimError::Io { path: path.into(), source })
+        std::fs::write(path, self.to_csv()).map_err(|source| SimError::Write { path: path.into(), source })
     }
 
     pub fn load(path: &Path) -> Result<Self, SimError> {
@@ -242,6 +242,16 @@ mod tests {
         assert!((back.at(1.02).q[0] - back.at(0.02).q[0]).abs() < 1e-9, "wraps");
         let mid = back.at(0.98);
         assert!(mid.q[0] < 0.0 && mid.q[0] > -0.2, "interpolates across the wrap: {}", mid.q[0]);
+    }
+
+    #[test]
+    fn a_failed_write_says_write() {
+        // A directory in the way: writing fails, and the error must not say "cannot read".
+        let dir = std::env::temp_dir().join(format!("mes-ref-write-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let err = reference().save(&dir).unwrap_err().to_string();
+        assert!(err.contains("cannot write") && !err.contains("cannot read"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
