@@ -29,17 +29,21 @@ pub struct ShipArgs {
     note: String,
 }
 
-/// The files of a checkpoint directory that a shipped expert holds.
-const CHECKPOINT_FILES: [&str; 8] = [
-    "state.json",
-    "config.toml",
-    "actor.safetensors",
-    "q1.safetensors",
-    "q2.safetensors",
-    "v.safetensors",
-    "v_target.safetensors",
-    "optim.safetensors",
-];
+/// The files of checkpoint `dir` that a shipped expert holds: `state.json`,
+/// `config.toml` and every network and optimiser file (whatever the SAC
+/// variant wrote: `v*` or `q*_target`), not the replay buffer.
+fn checkpoint_files(dir: &Path) -> Result<Vec<String>> {
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let name = entry?.file_name().to_string_lossy().into_owned();
+        let network = name.ends_with(".safetensors") && name != "replay.safetensors";
+        if network || name == "state.json" || name == "config.toml" {
+            names.push(name);
+        }
+    }
+    names.sort();
+    Ok(names)
+}
 
 pub fn run(args: &ShipArgs) -> Result<()> {
     let ck = resolve_checkpoint(&args.run)?;
@@ -48,15 +52,12 @@ pub fn run(args: &ShipArgs) -> Result<()> {
         eprintln!("note: the replay buffer is not shipped");
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut copied = Vec::new();
-    for name in CHECKPOINT_FILES {
+    let copied = checkpoint_files(&ck)?;
+    for name in &copied {
         let from = ck.join(name);
-        if from.exists() {
-            std::fs::copy(&from, args.out.join(name)).with_context(|| format!("copying {}", from.display()))?;
-            copied.push(name);
-        }
+        std::fs::copy(&from, args.out.join(name)).with_context(|| format!("copying {}", from.display()))?;
     }
-    if !copied.contains(&"actor.safetensors") || !copied.contains(&"state.json") {
+    if !copied.iter().any(|n| n == "actor.safetensors") || !copied.iter().any(|n| n == "state.json") {
         bail!("{}: not a checkpoint (no actor.safetensors / state.json)", ck.display());
     }
     let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)?;
@@ -119,11 +120,9 @@ pub fn adopt(dir: &Path, out: &Path) -> Result<()> {
     let name = format!("epoch-{epoch:06}");
     let target = out.join("checkpoints").join(&name);
     std::fs::create_dir_all(&target).with_context(|| format!("creating {}", target.display()))?;
-    for name in CHECKPOINT_FILES {
-        let from = ck.join(name);
-        if from.exists() {
-            std::fs::copy(&from, target.join(name)).with_context(|| format!("copying {}", from.display()))?;
-        }
+    for name in checkpoint_files(&ck)? {
+        let from = ck.join(&name);
+        std::fs::copy(&from, target.join(&name)).with_context(|| format!("copying {}", from.display()))?;
     }
     std::fs::copy(ck.join("config.toml"), out.join("config.toml"))?;
     std::fs::write(out.join("checkpoints/latest"), name)?;

@@ -104,17 +104,20 @@ impl Catalogue<'_> {
             std::slice::from_ref(&self.height),
             self.prev_action,
         ];
+        let height_offset = [HEIGHT_OFFSET];
+        let zero = [0.0; 12];
         let mut at = 0;
         for (k, (part, (name, width))) in parts.iter().zip(VARS).enumerate() {
             debug_assert_eq!(part.len(), width);
             let scale = SCALES[k].1;
-            for (j, (o, x)) in out[at..at + width].iter_mut().zip(part.iter()).enumerate() {
-                let offset = match name {
-                    "joint_pos" => self.q_offset[j],
-                    "base_height" => HEIGHT_OFFSET,
-                    _ => 0.0,
-                };
-                *o = (x - offset) * scale;
+            let offset: &[f64] = match name {
+                "joint_pos" => self.q_offset,
+                "base_height" => &height_offset,
+                _ => &zero,
+            };
+            debug_assert!(offset.len() >= width);
+            for ((o, x), off) in out[at..at + width].iter_mut().zip(part.iter()).zip(offset) {
+                *o = (x - off) * scale;
             }
             at += width;
         }

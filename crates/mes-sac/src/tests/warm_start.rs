@@ -152,46 +152,17 @@ fn keep_best_keeps_the_checkpoint_of_the_best_evaluation() {
         ..TrainConfig::default()
     };
     let env = || -> Box<dyn Env> { Box::new(Pendulum::v1()) };
-    let mut t = Trainer::new(small(), train, env(), env(), &out, String::new()).unwrap();
-    let mut best = (f64::NEG_INFINITY, 0);
-    while t.epoch() < 4 {
-        let row = t.run_epoch().unwrap();
-        let r = row.eval_return_mean.unwrap();
-        if r > best.0 {
-            best = (r, row.epoch);
-        }
-        // What `run` does after each epoch.
-        let dir = out.join("checkpoints");
-        if crate::checkpoint::best_score(&dir).is_none_or(|b| r > b) {
-            crate::checkpoint::save_best(&t, &dir, r).unwrap();
-        }
-    }
+    Trainer::new(small(), train, env(), env(), &out, String::new()).unwrap().run().unwrap();
+    // The best row of the log is the one `checkpoints/best` holds, beside the latest.
+    let log = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
+    let rows: Vec<serde_json::Value> = log.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let r = |v: &serde_json::Value| v["eval_return_mean"].as_f64().unwrap();
+    let best = rows.iter().fold(&rows[0], |b, v| if r(v) > r(b) { v } else { b });
     let score: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("checkpoints/best/score.json")).unwrap()).unwrap();
-    assert_eq!(score["epoch"], best.1);
-    assert_eq!(score["eval_return_mean"].as_f64().unwrap(), best.0);
-    let (actor, _) = crate::load_actor(&out.join("checkpoints/best")).unwrap();
-    assert_eq!(actor.kind(), "mlp");
-    let _ = std::fs::remove_dir_all(&out);
-}
-
-#[test]
-fn run_keeps_best_beside_latest() {
-    let out = std::env::temp_dir().join(format!("mes-sac-best-run-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
-    let train = TrainConfig {
-        seed: 4,
-        epochs: 2,
-        steps_per_epoch: 150,
-        eval_episodes: 1,
-        keep_best: true,
-        progress: false,
-        ..TrainConfig::default()
-    };
-    let env = || -> Box<dyn Env> { Box::new(Pendulum::v1()) };
-    let mut t = Trainer::new(small(), train, env(), env(), &out, String::new()).unwrap();
-    t.run().unwrap();
-    assert!(out.join("checkpoints/best/state.json").exists());
+    assert_eq!(score["epoch"].as_f64(), best["epoch"].as_f64());
+    assert_eq!(score["eval_return_mean"].as_f64().unwrap(), r(best));
+    assert_eq!(crate::load_actor(&out.join("checkpoints/best")).unwrap().0.kind(), "mlp");
     assert!(out.join("checkpoints/latest").exists());
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -2,27 +2,12 @@
 //! doing the skill (issue "Locomotion experts": the old rewards paid
 //! standing still 38% of the trot maximum and lying prone 74% of recovery's).
 
-use std::path::PathBuf;
-use std::sync::Arc;
-
 use mes_env::Env;
 
+use super::tests::{reference, reward};
 use super::*;
-use crate::reference::Reference;
 use crate::task::ResetContext;
 use crate::{BaselineTrot, QuadrupedConfig, QuadrupedEnv, QuadrupedModel, Task, TrotConfig};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn reward(name: &str) -> PathBuf {
-    root().join("configs/rewards").join(name)
-}
-
-fn reference() -> Arc<Reference> {
-    Arc::new(Reference::load(&root().join("assets/quadruped/trot_reference.csv")).unwrap())
-}
 
 /// Return over one 10 s trot episode (or until it ends), with the mean of each term.
 fn trot_episode(seed: u64, act: &mut dyn FnMut(&QuadrupedEnv) -> Vec<f32>) -> (f64, Vec<(String, f64)>, usize) {

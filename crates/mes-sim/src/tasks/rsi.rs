@@ -51,8 +51,9 @@ pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) 
         .collect();
     let base_lowest = corners.iter().map(|p| (rotation * *p).z).fold(f32::INFINITY, f32::min);
     let r = ctx.model.foot_radius() as f32;
-    // The draw whose legs reach least below the base (ideally none).
-    let (mut q, mut lowest, mut below) = ([0.0; 12], f32::INFINITY, f32::INFINITY);
+    // The draw whose legs reach least below the base (ideally none), among
+    // those whose legs keep apart if there is one.
+    let (mut q, mut lowest, mut below, mut best_near) = ([0.0; 12], f32::INFINITY, f32::INFINITY, true);
     for _ in 0..50 {
         let draw: [f64; 12] = std::array::from_fn(|i| {
             let left = ctx.model.joints()[i - i % 3].origin.translation.y > 0.0;
@@ -66,7 +67,8 @@ pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) 
         });
         // Legs within a few centimetres of each other meet as soon as the
         // robot settles (the legs-collide termination on the first steps).
-        if legs_near_each_other(ctx, &draw, 0.08) {
+        let near = legs_near_each_other(ctx, &draw, 0.08);
+        if near && !best_near {
             continue;
         }
         let mut legs_lowest = f32::INFINITY;
@@ -80,10 +82,10 @@ pub fn fallen_state(rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>, pose: Fallen) 
             }
         }
         let reach = (base_lowest - legs_lowest).max(0.0);
-        if reach < below {
-            (q, lowest, below) = (draw, base_lowest.min(legs_lowest), reach);
+        if reach < below || (best_near && !near) {
+            (q, lowest, below, best_near) = (draw, base_lowest.min(legs_lowest), reach, near);
         }
-        if reach == 0.0 {
+        if reach == 0.0 && !near {
             break;
         }
     }

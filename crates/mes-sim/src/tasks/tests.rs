@@ -11,15 +11,15 @@ use super::*;
 use crate::reference::Reference;
 use crate::{BaselineTrot, QuadrupedConfig, QuadrupedEnv, Task, TrotConfig, play};
 
-fn root() -> PathBuf {
+pub(super) fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-fn reward(name: &str) -> PathBuf {
+pub(super) fn reward(name: &str) -> PathBuf {
     root().join("configs/rewards").join(name)
 }
 
-fn reference() -> Arc<Reference> {
+pub(super) fn reference() -> Arc<Reference> {
     Arc::new(Reference::load(&root().join("assets/quadruped/trot_reference.csv")).unwrap())
 }
 
