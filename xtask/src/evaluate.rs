@@ -19,6 +19,7 @@
 //! threads; each depends only on its seed, and results are kept in order,
 //! so the numbers do not depend on `--threads`.
 
+mod robust;
 mod suites;
 #[cfg(test)]
 mod tests;
@@ -29,11 +30,14 @@ use anyhow::{Context, Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use mes_env::{Catalogue, Env};
 use mes_sac::{PolicyNet, PolicyWorkspace, forward_one, load_actor, resolve_checkpoint, scale_action};
-use mes_sim::tasks::TaskConfig;
-use mes_sim::{QuadrupedEnv, Randomisation, RandomisationConfig, Reference};
+use mes_sim::tasks::{RobustStarts, TaskConfig};
+use mes_sim::{
+    FaultConfig, FaultKind, QuadrupedEnv, Randomisation, RandomisationConfig, Reference, Scene, SensorFault,
+};
 use serde::Serialize;
 
 use crate::run_config::{EnvSpec, RunConfig, workspace_root};
+pub use robust::*;
 pub use suites::*;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -43,6 +47,10 @@ pub enum Suite {
     /// Stand up from the gait-recovery task's fallen starts (prone, supine, on a side where it draws those), 5 s episodes.
     #[value(name = "gait_recovery", alias = "gait-recovery")]
     GaitRecovery,
+    /// Robust locomotion (section 5.5): 20 s from prone, supine, a side or
+    /// standing; success is upright within 5 s, then trotting at the
+    /// reference speed (within 0.15 m/s) without falling again.
+    Robust,
 }
 
 impl Suite {
@@ -50,6 +58,7 @@ impl Suite {
         match self {
             Suite::Trot => "trot",
             Suite::GaitRecovery => "gait_recovery",
+            Suite::Robust => "robust",
         }
     }
 
@@ -57,6 +66,7 @@ impl Suite {
         match self {
             Suite::Trot => 10.0,
             Suite::GaitRecovery => 5.0,
+            Suite::Robust => ROBUST_EPISODE_S,
         }
     }
 
@@ -64,6 +74,7 @@ impl Suite {
         match self {
             Suite::Trot => 20,
             Suite::GaitRecovery => 50,
+            Suite::Robust => 40,
         }
     }
 }
@@ -92,6 +103,99 @@ impl Ranges {
     }
 }
 
+/// A sensor and actuator fault of section 5.5.2, on one joint (`LF_KFE`):
+/// its position and velocity sensors and its actuator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FaultArg {
+    /// Gaussian noise: 0.1 rad, 1 rad/s, 0.2 action units.
+    Noise,
+    /// Dead sensors (0) and the actuator jammed at its zero command.
+    Zero,
+    /// Erroneous readings and jerky commands, uniform over the joint's
+    /// range (-2.7..0 rad), +-10 rad/s and [-1, 1].
+    Uniform,
+}
+
+/// The faulty joint, canonical index (`LF_KFE`).
+pub const FAULT_JOINT: usize = 2;
+
+impl FaultArg {
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultArg::Noise => "noise",
+            FaultArg::Zero => "zero",
+            FaultArg::Uniform => "uniform",
+        }
+    }
+
+    fn config(self) -> FaultConfig {
+        let (q, qd, a) = match self {
+            FaultArg::Noise => {
+                (FaultKind::Noise { std: 0.1 }, FaultKind::Noise { std: 1.0 }, FaultKind::Noise { std: 0.2 })
+            }
+            FaultArg::Zero => (FaultKind::Zero, FaultKind::Zero, FaultKind::Zero),
+            FaultArg::Uniform => (
+                FaultKind::Uniform { low: -2.7, high: 0.0 },
+                FaultKind::Uniform { low: -10.0, high: 10.0 },
+                FaultKind::Uniform { low: -1.0, high: 1.0 },
+            ),
+        };
+        let sensor = |var: &str, kind| SensorFault { var: var.into(), channels: vec![FAULT_JOINT], kind };
+        FaultConfig {
+            sensor: vec![sensor("joint_pos", q), sensor("joint_vel", qd)],
+            actuator: vec![mes_sim::ActuatorFault { joints: vec![FAULT_JOINT], kind: a }],
+        }
+    }
+}
+
+/// The unseen test scenes of section 5.5.1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum SceneArg {
+    Flat,
+    /// 60 planks up to 4 cm high ahead of the start (x 0.3..3 m).
+    Planks,
+    /// Friction at 20% of nominal from x = 0.3 m for 3 m, 2 m wide.
+    Slippery,
+}
+
+impl SceneArg {
+    pub fn name(self) -> &'static str {
+        match self {
+            SceneArg::Flat => "flat",
+            SceneArg::Planks => "planks",
+            SceneArg::Slippery => "slippery",
+        }
+    }
+
+    fn scene(self) -> Scene {
+        match self {
+            SceneArg::Flat => Scene::Flat,
+            SceneArg::Planks => Scene::Planks { count: 60, max_height: 0.04, seed: 0 },
+            SceneArg::Slippery => Scene::Slippery { start: 0.3, length: 3.0, friction_ratio: 0.2 },
+        }
+    }
+}
+
+/// Random pushes of `--pushes`: up to 15 N s (0.5 m/s on the 30 kg robot)
+/// every 2 to 5 s.
+pub const SUITE_PUSHES_NS: [f64; 2] = [0.0, 15.0];
+
+/// What an evaluation perturbs beyond Table 1's ranges.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Conditions {
+    pub ranges: Ranges,
+    pub pushes: bool,
+    pub fault: Option<FaultArg>,
+    pub scene: SceneArg,
+}
+
+impl Conditions {
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub fn plain(ranges: Ranges) -> Self {
+        Self { ranges, pushes: false, fault: None, scene: SceneArg::Flat }
+    }
+}
+
 #[derive(clap::Args)]
 pub struct EvaluateArgs {
     /// A run directory, one of its checkpoint directories, or a shipped-expert
@@ -111,6 +215,15 @@ pub struct EvaluateArgs {
     /// Dynamics randomisation of Table 1 at full scale: training or test.
     #[arg(long, value_enum, default_value_t = Ranges::Training)]
     pub ranges: Ranges,
+    /// Random pushes on the base: up to 15 N s every 2 to 5 s.
+    #[arg(long)]
+    pub pushes: bool,
+    /// A sensor and actuator fault on joint LF_KFE (section 5.5.2).
+    #[arg(long, value_enum)]
+    pub fault: Option<FaultArg>,
+    /// The ground (section 5.5.1).
+    #[arg(long, value_enum, default_value_t = SceneArg::Flat)]
+    pub scene: SceneArg,
     /// Episodes run on this many threads (the numbers do not depend on it).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
@@ -140,17 +253,56 @@ fn suite_task(suite: Suite, task: Option<&TaskConfig>) -> TaskConfig {
             TaskConfig::GaitRecovery { reward: recovery_reward.clone() }
         }
         (Suite::GaitRecovery, _) => TaskConfig::GaitRecovery { reward: "configs/rewards/gait_recovery.toml".into() },
+        (
+            Suite::Robust,
+            Some(TaskConfig::RobustLocomotion {
+                recovery_reward, locomotion_reward, reference, recovery_scale, ..
+            }),
+        ) => TaskConfig::RobustLocomotion {
+            recovery_reward: recovery_reward.clone(),
+            locomotion_reward: locomotion_reward.clone(),
+            reference: reference.clone(),
+            recovery_scale: *recovery_scale,
+            starts: RobustStarts::Evaluation,
+        },
+        (Suite::Robust, task) => {
+            let reference = match task {
+                Some(TaskConfig::Trot { reference, .. }) => reference.clone(),
+                _ => "assets/quadruped/trot_reference.csv".into(),
+            };
+            TaskConfig::RobustLocomotion {
+                recovery_reward: "configs/rewards/gait_recovery.toml".into(),
+                locomotion_reward: "configs/rewards/locomotion.toml".into(),
+                reference,
+                recovery_scale: 0.5,
+                starts: RobustStarts::Evaluation,
+            }
+        }
     }
 }
 
 /// The evaluation env of `spec` for `suite` (see the module doc), episodes
 /// of `episode_s`, and the trot task's reference for the trot suite.
+#[cfg_attr(not(test), allow(dead_code))]
 pub fn eval_env(
     spec: &EnvSpec,
     suite: Suite,
     ranges: Ranges,
     episode_s: f64,
 ) -> Result<(QuadrupedEnv, Option<Reference>)> {
+    eval_env_in(spec, suite, &Conditions::plain(ranges), episode_s)
+}
+
+/// [`eval_env`] under `conditions`: pushes ([`SUITE_PUSHES_NS`]), a fault
+/// (replacing the config's) and a scene.
+pub fn eval_env_in(
+    spec: &EnvSpec,
+    suite: Suite,
+    conditions: &Conditions,
+    episode_s: f64,
+) -> Result<(QuadrupedEnv, Option<Reference>)> {
+    let ranges = conditions.ranges;
+    let pushes = if conditions.pushes { SUITE_PUSHES_NS } else { [0.0, 0.0] };
     if spec.name != "quadruped" {
         bail!("`env.name` = {:?}: the evaluation suites run on the quadruped", spec.name);
     }
@@ -158,7 +310,12 @@ pub fn eval_env(
     let mut sim = spec.sim_config();
     sim.episode_s = episode_s;
     sim.randomisation = RandomisationConfig { preset: ranges.preset().into(), ..RandomisationConfig::default() };
-    sim.pushes.magnitude = [0.0, 0.0];
+    sim.pushes.magnitude = pushes;
+    sim.pushes.interval_s = [2.0, 5.0];
+    if let Some(f) = conditions.fault {
+        sim.faults = f.config();
+    }
+    sim.scene = conditions.scene.scene();
     for stage in &mut sim.curriculum {
         stage.push_magnitude = None;
         stage.randomisation_scale = None;
@@ -166,7 +323,7 @@ pub fn eval_env(
     spec.sim = Some(sim);
     let task = suite_task(suite, spec.task.as_ref());
     let reference = match &task {
-        TaskConfig::Trot { reference, .. } => {
+        TaskConfig::Trot { reference, .. } | TaskConfig::RobustLocomotion { reference, .. } => {
             let path = if reference.is_absolute() { reference.clone() } else { workspace_root().join(reference) };
             Some(Reference::load(&path).map_err(|e| anyhow!("{e}"))?)
         }
@@ -175,11 +332,11 @@ pub fn eval_env(
     spec.task = Some(task);
     let mut env = spec.quadruped()?;
     // The curriculum's last stage (its regularisation weights), then the
-    // preset at scale 1 and no pushes, whatever the stages said.
+    // preset at scale 1 and the suite's pushes, whatever the stages said.
     env.begin_epoch(usize::MAX);
     env.set_randomisation(Randomisation::preset(ranges.preset()).map_err(|e| anyhow!("{e}"))?)
         .map_err(|e| anyhow!("{e}"))?;
-    env.set_push_magnitude([0.0, 0.0]).map_err(|e| anyhow!("{e}"))?;
+    env.set_push_magnitude(pushes).map_err(|e| anyhow!("{e}"))?;
     Ok((env, reference))
 }
 
@@ -289,14 +446,17 @@ struct Output<'a, R: Serialize> {
     episodes: usize,
     seed: u64,
     ranges: &'a str,
+    pushes: bool,
+    fault: Option<&'a str>,
+    scene: &'a str,
     #[serde(flatten)]
     report: R,
 }
 
 impl<'a> Output<'a, ()> {
     fn with<R: Serialize>(self, report: R) -> Output<'a, R> {
-        let Output { suite, checkpoint, episodes, seed, ranges, .. } = self;
-        Output { suite, checkpoint, episodes, seed, ranges, report }
+        let Output { suite, checkpoint, episodes, seed, ranges, pushes, fault, scene, .. } = self;
+        Output { suite, checkpoint, episodes, seed, ranges, pushes, fault, scene, report }
     }
 }
 
@@ -317,7 +477,8 @@ pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {
             config.env.random_inputs
         );
     }
-    let (probe, _) = eval_env(&config.env, args.suite, args.ranges, args.suite.episode_s())?;
+    let conditions = Conditions { ranges: args.ranges, pushes: args.pushes, fault: args.fault, scene: args.scene };
+    let (probe, _) = eval_env_in(&config.env, args.suite, &conditions, args.suite.episode_s())?;
     let columns = match &config.env.select {
         Some(vars) => Some(probe.layout().columns(vars).map_err(|e| anyhow!("field `env.select`: {e}"))?),
         None => None,
@@ -335,14 +496,24 @@ pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {
     drop(probe);
     let seeds: Vec<u64> = (0..episodes as u64).map(|i| held_out_seed(args.seed, i)).collect();
     bar.set_length(episodes as u64);
-    let (suite, ranges, episode_s) = (args.suite, args.ranges, args.suite.episode_s());
-    let (actor, env_spec, columns) = (&actor, &config.env, &columns);
+    let (suite, episode_s) = (args.suite, args.suite.episode_s());
+    let (actor, env_spec, columns, conditions) = (&actor, &config.env, &columns, &conditions);
     let checkpoint = dir.display().to_string();
-    let head = Output { suite: suite.name(), checkpoint, episodes, seed: args.seed, ranges: ranges.name(), report: () };
+    let head = Output {
+        suite: suite.name(),
+        checkpoint,
+        episodes,
+        seed: args.seed,
+        ranges: args.ranges.name(),
+        pushes: args.pushes,
+        fault: args.fault.map(FaultArg::name),
+        scene: args.scene.name(),
+        report: (),
+    };
     let line = match suite {
         Suite::Trot => {
             let eps = run_episodes(&seeds, args.threads, bar, &|| {
-                let (mut env, reference) = eval_env(env_spec, suite, ranges, episode_s)?;
+                let (mut env, reference) = eval_env_in(env_spec, suite, conditions, episode_s)?;
                 let reference = reference.expect("the trot suite has a reference");
                 let mut policy = network_policy(actor, &env, columns.clone());
                 Ok(move |seed| trot_episode(&mut env, &mut policy, seed, &reference))
@@ -351,11 +522,23 @@ pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {
         }
         Suite::GaitRecovery => {
             let eps = run_episodes(&seeds, args.threads, bar, &|| {
-                let (mut env, _) = eval_env(env_spec, suite, ranges, episode_s)?;
+                let (mut env, _) = eval_env_in(env_spec, suite, conditions, episode_s)?;
                 let mut policy = network_policy(actor, &env, columns.clone());
                 Ok(move |seed| recovery_episode(&mut env, &mut policy, seed))
             })?;
             serde_json::to_string(&head.with(RecoveryReport::from_episodes(&eps)))?
+        }
+        Suite::Robust => {
+            let eps = run_episodes(&seeds, args.threads, bar, &|| {
+                let (mut env, reference) = eval_env_in(env_spec, suite, conditions, episode_s)?;
+                let reference = reference.expect("the robust suite has a reference");
+                let mut policy = network_policy(actor, &env, columns.clone());
+                Ok(move |seed| robust_episode(&mut env, &mut policy, seed, &reference))
+            })?;
+            let (probe, reference) = eval_env_in(env_spec, suite, conditions, episode_s)?;
+            drop(probe);
+            let v_ref = reference_speed(&reference.expect("the robust suite has a reference"));
+            serde_json::to_string(&head.with(RobustReport::from_episodes(&eps, v_ref)))?
         }
     };
     Ok(line)

@@ -27,6 +27,9 @@ fn shipped_experts_load_and_act_on_their_suites() {
             episodes: Some(2),
             seed: 1,
             ranges: Ranges::Training,
+            pushes: false,
+            fault: None,
+            scene: crate::evaluate::SceneArg::Flat,
             threads: 1,
         };
         let line = evaluate(&args, &ProgressBar::hidden()).unwrap_or_else(|e| panic!("{name}: {e:#}"));
@@ -94,4 +97,69 @@ fn an_actor_of_another_shape_is_an_error_naming_the_checkpoint() {
     // The gait-recovery env observes 46 values.
     let err = crate::play::check_actor_fits(&actor, 46, 12, &dir).unwrap_err().to_string();
     assert!(err.contains("assets/experts/trot") && err.contains("48") && err.contains("46"), "{err}");
+}
+
+/// Before any stage-2 update, the MELA actor of both shipped experts with
+/// its gate forced to one of them acts, on that expert's own suite, exactly
+/// as the expert alone: augmentation (eq. 16) and blending (eq. 15) keep
+/// what stage 1 learned.
+#[test]
+fn a_mela_of_the_shipped_experts_forced_to_one_scores_as_that_expert_alone() {
+    use mes_nn::Module;
+    use mes_sac::{ActorKind, ExpertPolicy, PolicyNet, SynthesisConfig, load_actor, synthesise};
+    let stage2 = RunConfig::load(&workspace_root().join("configs/locomotion/robust_mes.toml")).unwrap();
+    let env = stage2.make_env().unwrap();
+    let layout = env.layout().clone();
+    let experts: Vec<ExpertPolicy> = ["gait_recovery", "trot"]
+        .iter()
+        .map(|name| {
+            let (actor, _) = load_actor(&expert(name)).unwrap();
+            let PolicyNet::Mlp(net) = actor else { panic!("{name}: an MLP expert") };
+            let config = RunConfig::load(&expert(name).join("config.toml")).unwrap();
+            let vars = config.env.sim_config().observation.vars;
+            let names: Vec<&str> = vars.iter().map(String::as_str).collect();
+            ExpertPolicy { name: name.to_string(), net, inputs: layout.columns(&names).unwrap() }
+        })
+        .collect();
+    let synthesis = SynthesisConfig {
+        kind: ActorKind::Mela { experts: 2 },
+        obs_dim: layout.dim(),
+        gate_inputs: (0..layout.dim()).collect(),
+        gate_hidden: vec![8],
+    };
+    for (forced, suite) in [(0usize, Suite::GaitRecovery), (1, Suite::Trot)] {
+        let mut actor = synthesise(experts.clone(), &synthesis, &mut mes_nn::seeded_rng(1)).unwrap();
+        let PolicyNet::Mela(mela) = &mut actor else { panic!("MELA") };
+        // Zero output weights, a bias of +-30: alpha is one-hot to within e^-60.
+        let mut params = mela.gate_mut().params_mut();
+        let n = params.len();
+        let (w, b) = params.split_at_mut(n - 1);
+        w[n - 2].data_mut().iter_mut().for_each(|x| *x = 0.0);
+        b[0].data_mut().iter_mut().enumerate().for_each(|(i, x)| *x = if i == forced { 30.0 } else { -30.0 });
+        let dir = std::env::temp_dir().join(format!("mes-forced-gate-{forced}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        actor.save(&dir.join("actor.safetensors")).unwrap();
+        std::fs::write(dir.join("actor_kind"), "mela").unwrap();
+        std::fs::write(dir.join("config.toml"), stage2.to_toml()).unwrap();
+        let score = |checkpoint: PathBuf| {
+            let args = EvaluateArgs {
+                checkpoint,
+                suite,
+                episodes: Some(2),
+                seed: 4,
+                ranges: Ranges::Training,
+                pushes: false,
+                fault: None,
+                scene: crate::evaluate::SceneArg::Flat,
+                threads: 2,
+            };
+            let line = evaluate(&args, &ProgressBar::hidden()).unwrap();
+            let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+            (v["return_mean"].as_f64().unwrap(), v["success_rate"].as_f64().unwrap(), v["steps"].as_u64().unwrap())
+        };
+        let (mes, alone) = (score(dir.clone()), score(expert(&experts[forced].name)));
+        assert!((mes.0 - alone.0).abs() < 1e-3 * alone.0.abs().max(1.0), "{suite:?}: MES {mes:?}, alone {alone:?}");
+        assert_eq!((mes.1, mes.2), (alone.1, alone.2), "{suite:?}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -3,6 +3,7 @@
 
 mod bench;
 mod evaluate;
+mod gate_warm_start;
 mod pipeline;
 mod play;
 mod plot;

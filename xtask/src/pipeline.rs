@@ -20,6 +20,7 @@ use mes_sac::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::gate_warm_start::{GateWarmStart, gate_warm_start};
 use crate::run_config::{RunConfig, workspace_root};
 use crate::train::{run_summary, train_run};
 
@@ -52,6 +53,10 @@ pub struct Stage2Spec {
     /// The behaviour state `s^B`, as observation variable names; all when absent.
     #[serde(default)]
     pub gate_vars: Option<Vec<String>>,
+    /// Beyond the paper: fit the gate to a fallen/upright switch and fill
+    /// the replay buffer with that switch's transitions before stage 2.
+    #[serde(default)]
+    pub gate_warm_start: Option<GateWarmStart>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -86,6 +91,9 @@ impl PipelineConfig {
         }
         if let Some(e) = self.expert.iter().find(|e| e.name.is_empty() || e.name.contains(['/', '\\', '='])) {
             bail!("field `expert.name` = {:?}: must be non-empty without `/`, `\\` or `=`", e.name);
+        }
+        if let Some(g) = &self.stage2.gate_warm_start {
+            g.validate(&self.expert.iter().map(|e| e.name.as_str()).collect::<Vec<_>>())?;
         }
         if !["mela", "moe"].contains(&self.stage2.blend.as_str()) {
             bail!("field `stage2.blend` = {:?}: must be `mela` or `moe`", self.stage2.blend);
@@ -289,6 +297,7 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
             })
             .collect(),
         gate_inputs: gate_inputs.clone(),
+        gate_warm_start: config.stage2.gate_warm_start.clone(),
     };
     let experts: Vec<ExpertPolicy> = loaded.into_iter().map(|(e, _)| e).collect();
     let synthesis = SynthesisConfig {
@@ -335,9 +344,29 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
         if resume { " (resuming)" } else { "" }
     );
     let mut trainer = Trainer::new(sac, train, env, eval_env, &stage2_dir, toml)?;
-    trainer.set_actor(actor)?;
+    let mut actor = actor;
     if resume {
+        trainer.set_actor(actor)?;
         trainer.restore().with_context(|| format!("resuming {}", stage2_dir.display()))?;
+    } else {
+        let mut start = serde_json::Map::new();
+        if let Some(g) = &config.stage2.gate_warm_start {
+            let names: Vec<&str> = config.expert.iter().map(|e| e.name.as_str()).collect();
+            let indices = g.validate(&names)?;
+            let report = gate_warm_start(&stage2, g, indices, &experts, &mut actor, &mut trainer)
+                .context("stage 2, gate warm start")?;
+            eprintln!(
+                "stage 2, gate warm start: {} switch transitions (return {:.1}), gate accuracy {:.3}",
+                report.transitions, report.switch_return_mean, report.fit_accuracy
+            );
+            start.insert("gate_warm_start".into(), serde_json::to_value(&report)?);
+        }
+        trainer.set_actor(actor)?;
+        // The starting policy on the run's own evaluation episodes, before any update.
+        let (mean, std) = trainer.evaluate(stage2.train.eval_episodes);
+        start.insert("eval_return_mean".into(), mean.into());
+        start.insert("eval_return_std".into(), std.into());
+        std::fs::write(stage2_dir.join("start.json"), serde_json::to_string_pretty(&start)? + "\n")?;
     }
     trainer.run().context("stage 2")?;
 
@@ -399,6 +428,8 @@ struct SynthesisRecord {
     blend: String,
     experts: Vec<ExpertRecord>,
     gate_inputs: Vec<usize>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gate_warm_start: Option<GateWarmStart>,
 }
 
 #[derive(Debug, PartialEq, Serialize, Deserialize)]
@@ -480,8 +511,15 @@ fn summarise(
     let mut states = Vec::new();
     let (mean, std) = mean_std(&evaluate_policy_states(&mes, env.as_mut(), &seeds, max_steps, &mut states));
     rows.push(serde_json::json!({"policy": format!("MES ({})", config.stage2.blend), "run": stage2_dir.display().to_string(), "return_mean": mean, "return_std": std}));
+    let start: serde_json::Value = match std::fs::read_to_string(stage2_dir.join("start.json")) {
+        Ok(text) => {
+            serde_json::from_str(&text).with_context(|| format!("parsing {}/start.json", stage2_dir.display()))?
+        }
+        Err(_) => serde_json::Value::Null,
+    };
     Ok(serde_json::json!({
         "stage2": run_summary(stage2_dir)?,
+        "stage2_start": start,
         "episodes": episodes,
         "stage2_task_returns": rows,
         "gate_usage": gate_usage(&mes, &states, experts),

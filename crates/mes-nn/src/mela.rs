@@ -78,6 +78,11 @@ impl<T: Scalar> MelaNet<T> {
         &self.gate
     }
 
+    /// The behaviour network, to fit it on its own (a warm start).
+    pub fn gate_mut(&mut self) -> &mut BehaviourNet<T> {
+        &mut self.gate
+    }
+
     pub fn experts(&self) -> &[Mlp<T>] {
         &self.experts
     }

@@ -57,6 +57,11 @@ impl<T: Scalar> MoeNet<T> {
         &self.gate
     }
 
+    /// The behaviour network, to fit it on its own (a warm start).
+    pub fn gate_mut(&mut self) -> &mut BehaviourNet<T> {
+        &mut self.gate
+    }
+
     pub fn experts(&self) -> &[Mlp<T>] {
         &self.experts
     }

@@ -88,7 +88,8 @@ impl Sac {
         };
         let q_targets = (config.variant == Variant::TwinQ).then(|| (q1.clone(), q2.clone()));
         let adam = AdamConfig { lr: config.lr, max_grad_norm: config.max_grad_norm, ..AdamConfig::default() };
-        let actor_opt = Adam::new(adam.clone(), &actor.params())?;
+        let actor_adam = AdamConfig { lr: config.actor_lr.unwrap_or(config.lr), ..adam.clone() };
+        let actor_opt = Adam::new(actor_adam, &actor.params())?;
         let q_params: Vec<&Tensor> = q1.params().into_iter().chain(q2.params()).collect();
         let q_opt = Adam::new(adam.clone(), &q_params)?;
         let v_opt = v.as_ref().map(|(v, _)| Adam::new(adam.clone(), &v.params())).transpose()?;

@@ -72,6 +72,24 @@ pub struct SacConfig {
     /// synthesis) the actor is worth more than what untrained critics would
     /// teach it. 0 (default) is plain SAC.
     pub critic_warmup_updates: usize,
+    /// The actor's Adam learning rate; `None` (default) is `lr`. Stage 2
+    /// uses a smaller one so SAC refines the synthesised actor rather than
+    /// overwriting it.
+    pub actor_lr: Option<f64>,
+    /// What acts in the first `learning_starts` env steps.
+    pub warmup_actions: WarmupActions,
+}
+
+/// The actions that fill the replay buffer before learning starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WarmupActions {
+    /// Uniform in `[-1, 1]` (SB3, the paper).
+    #[default]
+    Uniform,
+    /// The actor's own stochastic actions: MES stage 2 starts from competent
+    /// experts, and uniform actions would only show the critics falls.
+    Policy,
 }
 
 impl Default for SacConfig {
@@ -94,6 +112,8 @@ impl Default for SacConfig {
             log_std_max: 2.0,
             max_grad_norm: None,
             critic_warmup_updates: 0,
+            actor_lr: None,
+            warmup_actions: WarmupActions::Uniform,
         }
     }
 }
@@ -152,6 +172,11 @@ impl SacConfig {
             && !(c > 0.0)
         {
             return Err(config_error("sac.max_grad_norm", c, "must be positive"));
+        }
+        if let Some(lr) = self.actor_lr
+            && !(lr > 0.0 && lr.is_finite())
+        {
+            return Err(config_error("sac.actor_lr", lr, "must be positive and finite"));
         }
         Ok(())
     }

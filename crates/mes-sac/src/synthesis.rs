@@ -106,13 +106,13 @@ fn augment_to_common_shape(experts: &[ExpertPolicy]) -> Result<(Vec<Mlp>, Vec<Ve
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use mes_nn::{MlpWorkspace, MoeWorkspace, seeded_rng, uniform};
 
     use super::*;
     use crate::policy::{PolicyWorkspace, forward_one};
 
-    fn expert(name: &str, inputs: Vec<usize>, hidden: usize, seed: u64) -> ExpertPolicy {
+    pub(crate) fn expert(name: &str, inputs: Vec<usize>, hidden: usize, seed: u64) -> ExpertPolicy {
         let config = MlpConfig {
             sizes: vec![inputs.len(), hidden, hidden, 4],
             hidden: Activation::Relu,

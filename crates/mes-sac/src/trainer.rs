@@ -1,4 +1,5 @@
-//! The training loop: epochs of env steps, random warm-up, updates,
+//! The training loop: epochs of env steps, a warm-up (uniform or the
+//! policy's own actions), updates,
 //! deterministic evaluation, logs and checkpoints.
 //!
 //! An epoch ends any episode in progress (as a time-limit truncation, so
@@ -15,7 +16,7 @@ use rand::RngExt;
 
 use crate::eval::{evaluate_policy, scale_action};
 use crate::log::{EpochLog, EpochRow};
-use crate::{PolicyNet, ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats};
+use crate::{PolicyNet, ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats, WarmupActions};
 
 /// An extra reward term computed from a transition (e.g. a diversity
 /// discriminator), added to the env's reward and logged under its name.
@@ -249,7 +250,8 @@ impl Trainer {
         let update_start = self.sac.updates;
         let mut update_time = 0.0;
         for step in 0..self.train.steps_per_epoch {
-            if self.progress.env_steps < self.sac.config.learning_starts as u64 {
+            let warming_up = self.progress.env_steps < self.sac.config.learning_starts as u64;
+            if warming_up && self.sac.config.warmup_actions == WarmupActions::Uniform {
                 action.iter_mut().for_each(|a| *a = self.rng.random_range(-1.0..=1.0));
             } else {
                 self.sac.act(&obs, false, &mut self.rng, &mut action);

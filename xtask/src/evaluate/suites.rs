@@ -257,11 +257,7 @@ impl RecoveryReport {
         };
         let mut times: Vec<f64> = eps.iter().filter_map(|e| e.time_to_upright_s).collect();
         times.sort_by(f64::total_cmp);
-        let median = match times.len() {
-            0 => None,
-            n if n % 2 == 1 => Some(times[n / 2]),
-            n => Some(0.5 * (times[n / 2 - 1] + times[n / 2])),
-        };
+        let median = median(&times);
         let (return_mean, return_std) = mean_std(&eps.iter().map(|e| e.ret).collect::<Vec<_>>());
         let count = |p| eps.iter().filter(|e| e.start == p).count();
         Self {
@@ -286,4 +282,13 @@ impl RecoveryReport {
 pub fn evaluate_gait_recovery(env: &mut QuadrupedEnv, policy: &mut Policy<'_>, seeds: &[u64]) -> RecoveryReport {
     let eps: Vec<RecoveryEpisode> = seeds.iter().map(|&s| recovery_episode(env, policy, s)).collect();
     RecoveryReport::from_episodes(&eps)
+}
+
+/// The median of sorted `xs`; `None` when empty.
+pub fn median(xs: &[f64]) -> Option<f64> {
+    match xs.len() {
+        0 => None,
+        n if n % 2 == 1 => Some(xs[n / 2]),
+        n => Some(0.5 * (xs[n / 2 - 1] + xs[n / 2])),
+    }
 }

@@ -116,6 +116,9 @@ fn evaluate_reads_a_shipped_expert_and_ignores_the_thread_count() {
         episodes: Some(episodes),
         seed: 5,
         ranges: Ranges::Test,
+        pushes: false,
+        fault: None,
+        scene: crate::evaluate::SceneArg::Flat,
         threads,
     };
     let bar = ProgressBar::hidden();
@@ -137,4 +140,47 @@ fn evaluate_reads_a_shipped_expert_and_ignores_the_thread_count() {
     let err = evaluate(&args(1, 1), &bar).unwrap_err().to_string();
     assert!(err.contains("shipped expert"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The baseline trot cannot get up: it succeeds from standing starts and
+/// fails from supine ones, and the report counts each start kind.
+#[test]
+fn the_robust_suite_asks_for_getting_up_and_then_trotting() {
+    let conditions = Conditions::plain(Ranges::Training);
+    let (mut env, reference) = eval_env_in(&config("robust").env, Suite::Robust, &conditions, 6.0).unwrap();
+    let reference = reference.unwrap();
+    let mut trot = BaselineTrot::new(env.model(), TrotConfig::default()).unwrap();
+    let mut policy = |e: &QuadrupedEnv, _: &[f32]| {
+        if e.measurement().time_s < 1e-9 {
+            trot.reset();
+        }
+        trot.act(e)
+    };
+    let seeds: Vec<u64> = (0..10).map(|i| held_out_seed(3, i)).collect();
+    let eps: Vec<RobustEpisode> = seeds.iter().map(|&s| robust_episode(&mut env, &mut policy, s, &reference)).collect();
+    let r = RobustReport::from_episodes(&eps, reference_speed(&reference));
+    assert!((reference_speed(&reference) - 0.49).abs() < 0.05, "{r:?}");
+    assert_eq!(r.success_rate_standing, Some(1.0), "{r:?}");
+    assert_eq!(r.success_rate_supine, Some(0.0), "{r:?}");
+    assert!(r.success_rate_prone.is_some() && r.success_rate_side.is_some(), "every start drawn: {r:?}");
+    for e in eps.iter().filter(|e| e.start == RobustStart::Standing) {
+        assert_eq!(e.time_to_upright_s, Some(1.0 / 25.0), "upright from the first step: {e:?}");
+        assert!(e.forward_velocity.is_some_and(|v| (v - 0.49).abs() < 0.15), "{e:?}");
+        assert_eq!(e.steps, 150, "6 s at 25 Hz: {e:?}");
+    }
+    assert!(r.success_rate > 0.0 && r.success_rate < 1.0, "{r:?}");
+}
+
+/// Pushes, a fault and a scene reach the env the suite builds.
+#[test]
+fn suite_conditions_reach_the_env() {
+    let conditions =
+        Conditions { ranges: Ranges::Test, pushes: true, fault: Some(FaultArg::Zero), scene: SceneArg::Planks };
+    let (env, _) = eval_env_in(&config("robust").env, Suite::Robust, &conditions, 4.0).unwrap();
+    let c = env.config();
+    assert_eq!(c.pushes.magnitude, SUITE_PUSHES_NS);
+    assert_eq!(c.faults.sensor.len(), 2);
+    assert_eq!(c.faults.actuator[0].joints, vec![FAULT_JOINT]);
+    assert!(matches!(c.scene, mes_sim::Scene::Planks { .. }));
+    assert_eq!(c.randomisation.preset, "testing");
 }

@@ -120,6 +120,9 @@ fn exp_log_square() {
 fn softmax_and_log_softmax() {
     check("softmax", vec![rand(3, 5, -3.0, 3.0, 14)], &|g, v| g.softmax(v[0]));
     check("log_softmax", vec![rand(3, 5, -3.0, 3.0, 15)], &|g, v| g.log_softmax(v[0]));
+    check("cross_entropy", vec![rand(4, 3, -3.0, 3.0, 16), rand(4, 3, 0.0, 1.0, 17)], &|g, v| {
+        g.cross_entropy(v[0], v[1])
+    });
 }
 
 #[test]

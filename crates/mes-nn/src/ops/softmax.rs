@@ -46,6 +46,18 @@ impl<T: Scalar> Graph<'_, T> {
         }
         self.push(out, Op::LogSoftmax(a))
     }
+
+    /// Mean cross entropy `-(1/B) sum_b sum_i p_bi log softmax(logits)_bi`
+    /// of `B x N` logits against target distributions `p` (one-hot labels or
+    /// soft targets; a constant): the behaviour network's warm start and the
+    /// diversity discriminator's loss (eq. 20).
+    pub fn cross_entropy(&mut self, logits: Var, targets: Var) -> Var {
+        let rows = self.value(logits).rows().max(1);
+        let log_p = self.log_softmax(logits);
+        let picked = self.mul(log_p, targets);
+        let total = self.sum(picked);
+        self.scale(total, T::ZERO - T::ONE / T::from_f64(rows as f64))
+    }
 }
 
 /// `dx = y * (g - sum(g * y))` per row.

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::{GaitRecovery, RobustLocomotion, Stand, Trot};
+use super::{GaitRecovery, RobustLocomotion, RobustStarts, Stand, Trot};
 use crate::SimError;
 use crate::reference::Reference;
 use crate::task::Task;
@@ -34,6 +34,9 @@ pub enum TaskConfig {
         reference: PathBuf,
         #[serde(default = "default_recovery_scale")]
         recovery_scale: f64,
+        /// `training` (default) or `evaluation` ([`RobustStarts`]).
+        #[serde(default)]
+        starts: RobustStarts,
     },
 }
 
@@ -45,14 +48,16 @@ impl TaskConfig {
             TaskConfig::Stand { reward, joint_noise } => Box::new(Stand::new(&at(reward), *joint_noise)?),
             TaskConfig::GaitRecovery { reward } => Box::new(GaitRecovery::new(&at(reward))?),
             TaskConfig::Trot { reward, reference: r } => Box::new(Trot::new(&at(reward), reference(r)?)?),
-            TaskConfig::RobustLocomotion { recovery_reward, locomotion_reward, reference: r, recovery_scale } => {
-                Box::new(RobustLocomotion::new(
-                    &at(recovery_reward),
-                    &at(locomotion_reward),
-                    reference(r)?,
-                    *recovery_scale,
-                )?)
-            }
+            TaskConfig::RobustLocomotion {
+                recovery_reward,
+                locomotion_reward,
+                reference: r,
+                recovery_scale,
+                starts,
+            } => Box::new(
+                RobustLocomotion::new(&at(recovery_reward), &at(locomotion_reward), reference(r)?, *recovery_scale)?
+                    .with_starts(*starts),
+            ),
         })
     }
 }

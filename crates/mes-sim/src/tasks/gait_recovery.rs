@@ -4,7 +4,6 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 use super::reward_terms::{Targets, TaskReward};
@@ -55,14 +54,7 @@ impl Task for GaitRecovery {
 
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
         self.prepare(ctx);
-        let u: f64 = rng.random_range(0.0..1.0);
-        let pose = if u < 0.4 {
-            Fallen::Prone
-        } else if u < 0.8 {
-            Fallen::Supine
-        } else {
-            Fallen::Side { left: u < 0.9 }
-        };
+        let pose = Fallen::draw(rng);
         fallen_state(rng, ctx, pose)
     }
 

@@ -11,8 +11,8 @@ mod trot;
 pub use config::TaskConfig;
 pub use gait_recovery::GaitRecovery;
 pub use reward_terms::{Targets, TaskReward};
-pub use robust::{FALLEN_HEIGHT, FALLEN_TILT, RobustLocomotion, is_fallen};
-pub use rsi::{Fallen, fallen_state, reference_state};
+pub use robust::{FALLEN_HEIGHT, FALLEN_TILT, RobustLocomotion, RobustStarts, is_fallen};
+pub use rsi::{Fallen, fallen_state, reference_state, standing_state};
 pub use stand::Stand;
 pub use trot::{Trot, locomotion_terminated};
 

@@ -6,9 +6,10 @@ use std::sync::Arc;
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use super::gait_recovery::GaitRecovery;
-use super::rsi::{Fallen, fallen_state};
+use super::rsi::{Fallen, fallen_state, standing_state};
 use super::trot::Trot;
 use crate::SimError;
 use crate::reference::Reference;
@@ -25,13 +26,27 @@ pub fn is_fallen(m: &Measurement) -> bool {
     m.base_pos[2] < FALLEN_HEIGHT || m.roll_pitch.iter().any(|a| a.abs() > FALLEN_TILT)
 }
 
+/// Where robust-locomotion episodes start (`task.starts` in TOML).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RobustStarts {
+    /// Training RSI: half the episodes from a trot reference frame, half
+    /// fallen in the gait-recovery mix (prone 40%, supine 40%, a side 20%).
+    #[default]
+    Training,
+    /// The robustness suite (section 5.5): a quarter each prone, supine, on
+    /// a side, and standing at rest in the nominal stance.
+    Evaluation,
+}
+
 /// Terms: every gait-recovery term, then every locomotion term; the
 /// inactive reward's terms are 0. Each reward is divided by its maximum and
 /// the recovery one also scaled by `recovery_scale` (this project's choice;
 /// the paper does not say): unscaled, r_gr (max 19) pays up to 4x a perfect
 /// r_loco step (max 4.3), so crouching just below 0.4 m would beat
 /// trotting. The step reward is thus in [0, 1]. RSI: prone poses or
-/// reference frames, even odds. Terminates on self-collision.
+/// reference frames, even odds ([`RobustStarts`]). Terminates when two
+/// legs collide.
 #[derive(Clone, Debug)]
 pub struct RobustLocomotion {
     recovery: GaitRecovery,
@@ -40,6 +55,7 @@ pub struct RobustLocomotion {
     split: usize,
     start_time_s: f64,
     recovery_scale: f64,
+    starts: RobustStarts,
 }
 
 impl RobustLocomotion {
@@ -58,7 +74,13 @@ impl RobustLocomotion {
         let trot = Trot::new(locomotion_reward, reference)?;
         let names: Vec<Arc<str>> = recovery.term_names().iter().chain(trot.term_names()).cloned().collect();
         let split = recovery.term_names().len();
-        Ok(Self { recovery, trot, names, split, start_time_s: 0.0, recovery_scale })
+        Ok(Self { recovery, trot, names, split, start_time_s: 0.0, recovery_scale, starts: RobustStarts::Training })
+    }
+
+    /// Starts episodes as `starts` says.
+    pub fn with_starts(mut self, starts: RobustStarts) -> Self {
+        self.starts = starts;
+        self
     }
 }
 
@@ -91,13 +113,26 @@ impl Task for RobustLocomotion {
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
         // The recovery reward's height target, needed whichever start is drawn.
         self.recovery.prepare(ctx);
-        if rng.random_bool(0.5) {
-            let s = self.trot.reference_start(rng);
-            self.start_time_s = self.trot.start_time_s();
-            s
-        } else {
-            self.start_time_s = 0.0;
-            fallen_state(rng, ctx, Fallen::Prone)
+        self.start_time_s = 0.0;
+        match self.starts {
+            RobustStarts::Training if rng.random_bool(0.5) => {
+                let s = self.trot.reference_start(rng);
+                self.start_time_s = self.trot.start_time_s();
+                s
+            }
+            RobustStarts::Training => {
+                let pose = Fallen::draw(rng);
+                fallen_state(rng, ctx, pose)
+            }
+            RobustStarts::Evaluation => {
+                let pose = match rng.random_range(0..4u8) {
+                    0 => Fallen::Prone,
+                    1 => Fallen::Supine,
+                    2 => Fallen::Side { left: rng.random_bool(0.5) },
+                    _ => return standing_state(ctx),
+                };
+                fallen_state(rng, ctx, pose)
+            }
         }
     }
 

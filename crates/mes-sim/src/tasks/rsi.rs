@@ -21,6 +21,32 @@ pub enum Fallen {
     },
 }
 
+impl Fallen {
+    /// The gait-recovery mix: prone 40%, supine 40%, each side 10%.
+    pub fn draw(rng: &mut ChaCha8Rng) -> Self {
+        let u: f64 = rng.random_range(0.0..1.0);
+        if u < 0.4 {
+            Fallen::Prone
+        } else if u < 0.8 {
+            Fallen::Supine
+        } else {
+            Fallen::Side { left: u < 0.9 }
+        }
+    }
+}
+
+/// Standing at rest in the nominal stance, level, heading along +x, the
+/// feet 1 cm above the ground.
+pub fn standing_state(ctx: &ResetContext<'_>) -> RobotState {
+    RobotState {
+        base_pose: Pose::translation(0.0, 0.0, (ctx.nominal_height + 0.01) as Real),
+        base_linvel: Vector::ZERO,
+        base_angvel: Vector::ZERO,
+        q: *ctx.nominal_q,
+        qdot: [0.0; 12],
+    }
+}
+
 /// A fallen pose: random yaw, the base upright (prone), upside down
 /// (supine) or on a side, lying on the ground, joints drawn uniformly (HAA up to 0.5
 /// rad outwards and 0.25 rad inwards, where the thigh would enter the base;

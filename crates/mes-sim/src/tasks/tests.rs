@@ -322,3 +322,42 @@ fn the_robust_reward_never_pays_more_fallen_than_a_perfect_trot() {
         }
     }
 }
+
+/// Training starts half from reference frames and half fallen in every
+/// pose; the evaluation starts are a quarter each prone, supine, side and
+/// standing, never a reference frame.
+#[test]
+fn robust_starts_cover_every_fallen_pose_and_standing() {
+    use crate::tasks::RobustStarts;
+    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
+    let nominal_q: [f64; 12] = [0.0, 0.6, -1.2].repeat(4).try_into().unwrap();
+    let ctx = crate::ResetContext { model: &model, nominal_q: &nominal_q, nominal_height: 0.44 };
+    let kind = |s: &crate::RobotState| {
+        let up = s.base_pose.rotation * rapier3d::prelude::Vector::new(0.0, 0.0, 1.0);
+        if s.q == nominal_q {
+            "standing"
+        } else if s.base_linvel.x > 0.05 {
+            "reference"
+        } else if up.z > 0.7 {
+            "prone"
+        } else if up.z < -0.7 {
+            "supine"
+        } else {
+            "side"
+        }
+    };
+    for (starts, want) in [
+        (RobustStarts::Training, vec!["prone", "reference", "side", "supine"]),
+        (RobustStarts::Evaluation, vec!["prone", "side", "standing", "supine"]),
+    ] {
+        let mut task =
+            RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference(), 0.5)
+                .unwrap()
+                .with_starts(starts);
+        let mut seen: Vec<&str> =
+            (0..80).map(|seed| kind(&task.initial_state(&mut ChaCha8Rng::seed_from_u64(seed), &ctx))).collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen, want, "{starts:?}");
+    }
+}
