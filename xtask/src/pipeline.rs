@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use mes_env::Catalogue;
-use mes_nn::{GateWorkspace, seeded_rng};
+use mes_nn::{GateWorkspace, MoeBlend, seeded_rng};
 use mes_sac::{
-    ActorKind, ExpertPolicy, PolicyNet, SynthesisConfig, Trainer, eval_seed, evaluate_policy, evaluate_policy_states,
-    load_actor, mean_std, resolve_checkpoint, synthesise,
+    ActorKind, Discriminator, DiscriminatorConfig, DiversityHook, ExpertPolicy, PolicyNet, SynthesisConfig, Trainer,
+    eval_seed, evaluate_policy, evaluate_policy_states, load_actor, mean_std, resolve_checkpoint, synthesise,
 };
 use serde::{Deserialize, Serialize};
 
@@ -48,7 +48,8 @@ pub struct ExpertSpec {
 pub struct Stage2Spec {
     /// The stage-2 run config (its task and observation; `sac.actor` is set here).
     pub config: PathBuf,
-    /// `mela` (blend parameters, eq. 15) or `moe` (blend actions, eq. 17).
+    /// `mela` (blend parameters, eq. 15), `moe` (blend actions, eq. 17) or
+    /// `moe_outputs` (blend pre-squash means, the earlier MoE variant).
     pub blend: String,
     /// The behaviour state `s^B`, as observation variable names; all when absent.
     #[serde(default)]
@@ -57,6 +58,20 @@ pub struct Stage2Spec {
     /// the replay buffer with that switch's transitions before stage 2.
     #[serde(default)]
     pub gate_warm_start: Option<GateWarmStart>,
+    /// The diversity term of section 4.3 (eqs. 19-20); off when absent.
+    #[serde(default)]
+    pub diversity: Option<DiversitySpec>,
+}
+
+/// `[stage2.diversity]`: the discriminator state `s^D` and `q_phi`'s settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DiversitySpec {
+    /// `s^D` as observation variable names (paper: orientation and
+    /// velocity, 6 values: `["gravity", "base_lin_vel"]`).
+    pub vars: Vec<String>,
+    #[serde(default)]
+    pub discriminator: DiscriminatorConfig,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -95,8 +110,17 @@ impl PipelineConfig {
         if let Some(g) = &self.stage2.gate_warm_start {
             g.validate(&self.expert.iter().map(|e| e.name.as_str()).collect::<Vec<_>>())?;
         }
-        if !["mela", "moe"].contains(&self.stage2.blend.as_str()) {
-            bail!("field `stage2.blend` = {:?}: must be `mela` or `moe`", self.stage2.blend);
+        if let Some(d) = &self.stage2.diversity {
+            d.discriminator.validate().map_err(|e| anyhow!("field `stage2.{e}`"))?;
+            if d.vars.is_empty() {
+                bail!("field `stage2.diversity.vars`: name at least one observation variable");
+            }
+            if self.expert.len() < 2 {
+                bail!("field `stage2.diversity`: the discriminator tells at least 2 experts apart");
+            }
+        }
+        if !["mela", "moe", "moe_outputs"].contains(&self.stage2.blend.as_str()) {
+            bail!("field `stage2.blend` = {:?}: must be `mela`, `moe` or `moe_outputs`", self.stage2.blend);
         }
         for (name, p) in &self.profile {
             if p.expert_epochs == 0 || p.stage2_epochs == 0 {
@@ -119,7 +143,11 @@ impl PipelineConfig {
     /// The stage-2 actor kind for this pipeline's blend and expert count.
     fn actor_kind(&self) -> ActorKind {
         let experts = self.expert.len();
-        if self.stage2.blend == "moe" { ActorKind::Moe { experts } } else { ActorKind::Mela { experts } }
+        match self.stage2.blend.as_str() {
+            "moe" => ActorKind::Moe { experts, blend: MoeBlend::SquashedGaussian },
+            "moe_outputs" => ActorKind::Moe { experts, blend: MoeBlend::Outputs },
+            _ => ActorKind::Mela { experts },
+        }
     }
 }
 
@@ -298,6 +326,7 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
             .collect(),
         gate_inputs: gate_inputs.clone(),
         gate_warm_start: config.stage2.gate_warm_start.clone(),
+        diversity: config.stage2.diversity.clone(),
     };
     let experts: Vec<ExpertPolicy> = loaded.into_iter().map(|(e, _)| e).collect();
     let synthesis = SynthesisConfig {
@@ -344,6 +373,12 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
         if resume { " (resuming)" } else { "" }
     );
     let mut trainer = Trainer::new(sac, train, env, eval_env, &stage2_dir, toml)?;
+    if let Some(d) = &config.stage2.diversity {
+        let columns = layout.columns(&d.vars).map_err(|e| anyhow!("field `stage2.diversity.vars`: {e}"))?;
+        let disc =
+            Discriminator::new(d.discriminator.clone(), columns.len(), experts.len(), stage2.train.seed ^ 0x4449_5645)?;
+        trainer.set_reward_hook(Box::new(DiversityHook::new(disc, columns)?));
+    }
     let mut actor = actor;
     if resume {
         trainer.set_actor(actor)?;
@@ -430,6 +465,8 @@ struct SynthesisRecord {
     gate_inputs: Vec<usize>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     gate_warm_start: Option<GateWarmStart>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    diversity: Option<DiversitySpec>,
 }
 
 #[derive(Debug, PartialEq, Serialize, Deserialize)]
@@ -643,6 +680,32 @@ mod tests {
             assert!(err.contains("synthesis.json") && err.contains("other experts"), "{err}");
             std::fs::remove_dir_all(&out).unwrap();
         }
+    }
+
+    #[test]
+    fn the_diversity_term_is_logged_and_checkpointed() {
+        let out = std::env::temp_dir().join(format!("mes-pipeline-diversity-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let mut config = pendulum_pipeline("moe");
+        let disc = DiscriminatorConfig { hidden: vec![16], batch_size: 32, capacity: 1000, ..Default::default() };
+        config.stage2.diversity = Some(DiversitySpec { vars: vec!["theta_dot".into()], discriminator: disc });
+        config.validate().unwrap();
+        run_pipeline(&config, &out, &small()).unwrap();
+        let log = std::fs::read_to_string(out.join("stage2/log.csv")).unwrap();
+        let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
+        let col = header.iter().position(|h| h.contains("hook.diversity")).unwrap_or_else(|| panic!("{header:?}"));
+        let value: f64 = log.lines().nth(1).unwrap().split(',').nth(col).unwrap().parse().unwrap();
+        assert!(value.is_finite() && value != 0.0, "{log}");
+        let latest = std::fs::read_to_string(out.join("stage2/checkpoints/latest")).unwrap();
+        assert!(out.join("stage2/checkpoints").join(latest.trim()).join("discriminator.safetensors").exists());
+        // Resuming reads the discriminator back.
+        crate::train::train_run(&RunConfig::load(&out.join("stage2/config.toml")).unwrap(), &out.join("stage2"), true)
+            .unwrap();
+        let mut bad = config.clone();
+        bad.stage2.diversity.as_mut().unwrap().discriminator.weight = -1.0;
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(err.contains("diversity.weight"), "{err}");
+        std::fs::remove_dir_all(&out).unwrap();
     }
 
     #[test]

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 
-use crate::{BehaviourNet, MelaNet, Mlp, MlpConfig, Module, MoeNet, Network, NnError, Tensor};
+use crate::{BehaviourNet, MelaNet, Mlp, MlpConfig, Module, MoeBlend, MoeNet, Network, NnError, Tensor};
 
 /// A network that a file can rebuild: its kind and its config.
 pub trait Persist: Module<f32> + Sized {
@@ -47,29 +47,39 @@ struct PartsConfig {
     gate_inputs: Vec<usize>,
     experts: Vec<MlpConfig>,
     expert_inputs: Vec<Vec<usize>>,
+    /// MoE only; files written before it existed blended raw outputs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    blend: Option<MoeBlend>,
 }
 
 type Parts = (usize, BehaviourNet<f32>, Vec<Mlp<f32>>, Vec<Vec<usize>>);
 
 impl PartsConfig {
-    fn of(obs_dim: usize, gate: &BehaviourNet<f32>, experts: &[Mlp<f32>], inputs: &[Vec<usize>]) -> String {
+    fn of(
+        obs_dim: usize,
+        gate: &BehaviourNet<f32>,
+        experts: &[Mlp<f32>],
+        inputs: &[Vec<usize>],
+        blend: Option<MoeBlend>,
+    ) -> String {
         let c = PartsConfig {
             obs_dim,
             gate: gate.mlp().config().clone(),
             gate_inputs: gate.inputs().to_vec(),
             experts: experts.iter().map(|e| e.config().clone()).collect(),
             expert_inputs: inputs.to_vec(),
+            blend,
         };
         serde_json::to_string(&c).expect("config serialises")
     }
 
-    fn zeros(json: &str) -> Result<Parts, String> {
+    fn zeros(json: &str) -> Result<(Parts, Option<MoeBlend>), String> {
         let c: PartsConfig = serde_json::from_str(json).map_err(|e| e.to_string())?;
         let gate = Mlp::zeros(c.gate).map_err(|e| e.to_string())?;
         let gate = BehaviourNet::new(gate, c.gate_inputs, c.obs_dim).map_err(|e| e.to_string())?;
         let experts =
             c.experts.into_iter().map(Mlp::zeros).collect::<Result<Vec<_>, _>>().map_err(|e| e.to_string())?;
-        Ok((c.obs_dim, gate, experts, c.expert_inputs))
+        Ok(((c.obs_dim, gate, experts, c.expert_inputs), c.blend))
     }
 }
 
@@ -77,11 +87,14 @@ impl Persist for MelaNet<f32> {
     const KIND: &'static str = "mela";
 
     fn config_json(&self) -> String {
-        PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs())
+        PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs(), None)
     }
 
     fn zeros_from_config(json: &str) -> Result<Self, String> {
-        let (obs, gate, experts, inputs) = PartsConfig::zeros(json)?;
+        let ((obs, gate, experts, inputs), blend) = PartsConfig::zeros(json)?;
+        if blend.is_some() {
+            return Err("a MELA net has no `blend`".into());
+        }
         MelaNet::from_parts(obs, gate, experts, inputs).map_err(|e| e.to_string())
     }
 }
@@ -90,12 +103,14 @@ impl Persist for MoeNet<f32> {
     const KIND: &'static str = "moe";
 
     fn config_json(&self) -> String {
-        PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs())
+        PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs(), Some(self.blend()))
     }
 
     fn zeros_from_config(json: &str) -> Result<Self, String> {
-        let (obs, gate, experts, inputs) = PartsConfig::zeros(json)?;
-        MoeNet::from_parts(obs, gate, experts, inputs).map_err(|e| e.to_string())
+        let ((obs, gate, experts, inputs), blend) = PartsConfig::zeros(json)?;
+        MoeNet::from_parts(obs, gate, experts, inputs)
+            .and_then(|n| n.with_blend(blend.unwrap_or(MoeBlend::Outputs)))
+            .map_err(|e| e.to_string())
     }
 }
 

@@ -46,7 +46,7 @@ pub use matmul::{PARALLEL_MIN_FLOPS, set_threads, threads};
 pub use mela::{MelaNet, MelaWorkspace};
 pub use mlp::{Activation, Mlp, MlpConfig, MlpWorkspace};
 pub use module::{Module, Network, polyak_update};
-pub use moe::{MoeNet, MoeWorkspace};
+pub use moe::{MoeBlend, MoeNet, MoeWorkspace};
 pub use pool::TensorPool;
 pub use scalar::Scalar;
 pub use tensor::Tensor;

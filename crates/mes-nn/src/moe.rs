@@ -1,11 +1,39 @@
 //! Mixture of Experts (eq. 17): the behaviour network's weights blend the
 //! experts' *actions*, `a = sum_i alpha_i a_i`. Unlike MELA, experts may
 //! differ in hidden sizes; they must agree on the output width.
+//!
+//! For a tanh-squashed Gaussian actor (outputs `[mu, log_std]`) the action
+//! is `tanh(mu)`, so eq. 17 blends `tanh(mu_i)`, not `mu_i`: see
+//! [`MoeBlend::SquashedGaussian`].
 
 use crate::behaviour::{GateWorkspace, check_inputs};
 use crate::graph::{Graph, Var};
 use crate::init::Rng;
+use serde::{Deserialize, Serialize};
+
 use crate::{BehaviourNet, Mlp, MlpWorkspace, Module, MultiExpertConfig, Network, NnError, Scalar, Tensor, TensorPool};
+
+/// What the gate's weights blend.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MoeBlend {
+    /// The experts' raw outputs: `y = sum_i alpha_i y_i`. For a squashed
+    /// Gaussian actor this blends pre-squash means, `tanh(sum_i alpha_i
+    /// mu_i)` (this project's first MoE; kept as a named variant).
+    #[default]
+    Outputs,
+    /// Eq. 17 for outputs laid out `[mu, log_std]` (`2 d` columns): the
+    /// mean action is `m = sum_i alpha_i tanh(mu_i)`, and the output is
+    /// `[atanh(m), sum_i alpha_i log_std_i]` (`m` clamped to `1 - 1e-6`).
+    /// A tanh-squashed Gaussian on that output has the deterministic action
+    /// `tanh(atanh(m)) = m` of eq. 17, and the exact log-probability of the
+    /// action it samples (one Gaussian, not a sum of the experts' samples,
+    /// whose density has no closed form).
+    SquashedGaussian,
+}
+
+/// `|m|` is clamped below this before `atanh`.
+const ATANH_LIMIT: f64 = 1.0 - 1e-6;
 
 /// A behaviour network and `N` experts whose outputs it blends.
 #[derive(Clone, Debug, PartialEq)]
@@ -14,6 +42,7 @@ pub struct MoeNet<T = f32> {
     gate: BehaviourNet<T>,
     experts: Vec<Mlp<T>>,
     expert_inputs: Vec<Vec<usize>>,
+    blend: MoeBlend,
 }
 
 impl<T: Scalar> MoeNet<T> {
@@ -50,7 +79,24 @@ impl<T: Scalar> MoeNet<T> {
             check_inputs(&format!("expert_inputs[{i}]"), &expert_inputs[i], obs_dim, e.input_dim())?;
         }
         check_inputs("gate_inputs", gate.inputs(), obs_dim, gate.mlp().config().sizes[0])?;
-        Ok(Self { obs_dim, gate, experts, expert_inputs })
+        Ok(Self { obs_dim, gate, experts, expert_inputs, blend: MoeBlend::Outputs })
+    }
+
+    /// The same net blending as `blend` says; `SquashedGaussian` needs an
+    /// even output width.
+    pub fn with_blend(mut self, blend: MoeBlend) -> Result<Self, NnError> {
+        if blend == MoeBlend::SquashedGaussian && !self.output_dim().is_multiple_of(2) {
+            return Err(NnError::Shape(format!(
+                "MoE squashed_gaussian blend: {} outputs are not [mu, log_std] pairs",
+                self.output_dim()
+            )));
+        }
+        self.blend = blend;
+        Ok(self)
+    }
+
+    pub fn blend(&self) -> MoeBlend {
+        self.blend
     }
 
     pub fn gate(&self) -> &BehaviourNet<T> {
@@ -88,7 +134,32 @@ impl<T: Scalar> MoeNet<T> {
                 a
             })
             .collect();
-        (alpha, g.mix(alpha, &actions))
+        let y = match self.blend {
+            MoeBlend::Outputs => g.mix(alpha, &actions),
+            MoeBlend::SquashedGaussian => {
+                let d = self.output_dim() / 2;
+                let (mut means, mut log_stds) = (Vec::new(), Vec::new());
+                for &a in &actions {
+                    let mu = g.slice_cols(a, 0, d);
+                    means.push(g.tanh(mu));
+                    log_stds.push(g.slice_cols(a, d, 2 * d));
+                }
+                let m = g.mix(alpha, &means);
+                let limit = T::from_f64(ATANH_LIMIT);
+                let m = g.clamp(m, T::ZERO - limit, limit);
+                // atanh(m) = (ln(1 + m) - ln(1 - m)) / 2
+                let one_plus = g.add_scalar(m, T::ONE);
+                let ln_plus = g.log(one_plus);
+                let neg = g.neg(m);
+                let one_minus = g.add_scalar(neg, T::ONE);
+                let ln_minus = g.log(one_minus);
+                let diff = g.sub(ln_plus, ln_minus);
+                let mu = g.scale(diff, T::from_f64(0.5));
+                let log_std = g.mix(alpha, &log_stds);
+                g.concat(&[mu, log_std])
+            }
+        };
+        (alpha, y)
     }
 
     fn params_len(&self) -> usize {
@@ -101,6 +172,7 @@ impl<T: Scalar> MoeNet<T> {
             gate: self.gate.cast(),
             experts: self.experts.iter().map(Mlp::cast).collect(),
             expert_inputs: self.expert_inputs.clone(),
+            blend: self.blend,
         }
     }
 }
@@ -181,7 +253,16 @@ impl MoeNet<f32> {
                 *dst = x[c];
             }
             e.forward_into(input, &mut ws.experts[i], &mut ws.action);
+            if self.blend == MoeBlend::SquashedGaussian {
+                let d = ws.action.len() / 2;
+                ws.action[..d].iter_mut().for_each(|mu| *mu = mu.tanh());
+            }
             crate::kernels::axpy(out, &ws.action, ws.alpha[i]);
+        }
+        if self.blend == MoeBlend::SquashedGaussian {
+            let d = out.len() / 2;
+            let limit = ATANH_LIMIT as f32;
+            out[..d].iter_mut().for_each(|m| *m = m.clamp(-limit, limit).atanh());
         }
     }
 

@@ -146,8 +146,10 @@ impl Sac {
         };
         let kind_matches = match (&actor, self.config.actor) {
             (PolicyNet::Mlp(_), crate::ActorKind::Mlp) => true,
-            (PolicyNet::Mela(_), crate::ActorKind::Mela { experts: n })
-            | (PolicyNet::Moe(_), crate::ActorKind::Moe { experts: n }) => experts == Some(n),
+            (PolicyNet::Mela(_), crate::ActorKind::Mela { experts: n }) => experts == Some(n),
+            (PolicyNet::Moe(m), crate::ActorKind::Moe { experts: n, blend }) => {
+                experts == Some(n) && m.blend() == blend
+            }
             _ => false,
         };
         if !kind_matches {
@@ -252,6 +254,7 @@ impl Sac {
             alpha,
             smoothness: self.config.smoothness as f32,
             log_std_bounds: self.log_std_bounds(),
+            bc_weight: self.config.bc_weight as f32,
             update,
         };
 
@@ -393,19 +396,23 @@ pub(crate) struct PolicyArgs<'t> {
     pub alpha: f32,
     pub smoothness: f32,
     pub log_std_bounds: (f32, f32),
+    pub bc_weight: f32,
     /// The update's number, for errors.
     pub update: u64,
 }
 
 impl<'t> PolicyArgs<'t> {
-    /// The loss inputs, with the joint positions when the batch has them.
-    pub(crate) fn inputs(&self, joint_pos: Option<Var>) -> PolicyInputs<'t, f32> {
+    /// The loss inputs, with the joint positions when the batch has them
+    /// and the stored actions when the behaviour term is on.
+    pub(crate) fn inputs<'a>(&self, g: &mut Graph<'a>, batch: &'a Batch) -> PolicyInputs<'t, f32> {
         PolicyInputs {
             eps: self.eps,
             alpha: self.alpha,
             smoothness: self.smoothness,
-            joint_pos,
+            joint_pos: joint_pos_of(g, batch, self.eps.cols()),
             log_std_bounds: self.log_std_bounds,
+            bc_weight: self.bc_weight,
+            bc_action: (self.bc_weight > 0.0).then(|| g.constant(&batch.act)),
         }
     }
 }
@@ -505,7 +512,7 @@ fn policy_grads(
     let pa = g.params(actor.params());
     let x = g.constant(&batch.obs);
     let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
-    let inputs = args.inputs(joint_pos_of(&mut g, batch, args.eps.cols()));
+    let inputs = args.inputs(&mut g, batch);
     let pl = policy_loss(&mut g, (actor, &pa), (q1, q2), (&p1, &p2), x, inputs);
     let out = g.backward(pl.loss).map_err(SacError::from).and_then(|()| {
         let loss = finite("pi_loss", f64::from(g.value(pl.loss).item()), args.update)?;

@@ -179,6 +179,9 @@ fn write_into(t: &Trainer, tmp: &Path) -> Result<(), SacError> {
     let json = serde_json::to_string_pretty(&state).expect("state serialises");
     write_atomic(&tmp.join("state.json"), json.as_bytes())?;
     write_atomic(&tmp.join("config.toml"), t.config_toml.as_bytes())?;
+    if let Some(h) = &t.hook {
+        h.save(tmp)?;
+    }
     Ok(())
 }
 
@@ -223,6 +226,10 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
         // the file, not the config): adopt it if it fits the env and config.
         sac.set_actor(actor).map_err(|e| bad(&ck, format!("the checkpoint's actor does not fit this run: {e}")))?;
     }
+    if let Some(h) = &mut t.hook {
+        h.restore(&ck)?;
+    }
+    let sac = &mut t.sac;
     load_mlp_into(&mut sac.q1, &ck.join("q1.safetensors"))?;
     load_mlp_into(&mut sac.q2, &ck.join("q2.safetensors"))?;
     if let Some((v, vt)) = &mut sac.v {

@@ -5,6 +5,7 @@
 //! temperature from 1.0 with target entropy -dim(A)), with the paper's
 //! V-network variant; the learning-start default is SB3's 100 steps.
 
+use mes_nn::MoeBlend;
 use serde::{Deserialize, Serialize};
 
 use crate::SacError;
@@ -30,10 +31,18 @@ pub enum ActorKind {
     Mela {
         experts: usize,
     },
-    /// MoE (eq. 17), same gating interface.
+    /// MoE (eq. 17), same gating interface; `blend` is `squashed_gaussian`
+    /// (default: the action is `sum_i alpha_i tanh(mu_i)`) or `outputs`
+    /// (the earlier variant: `tanh(sum_i alpha_i mu_i)`), see `MoeBlend`.
     Moe {
         experts: usize,
+        #[serde(default = "eq17_blend")]
+        blend: MoeBlend,
     },
+}
+
+fn eq17_blend() -> MoeBlend {
+    MoeBlend::SquashedGaussian
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -78,6 +87,13 @@ pub struct SacConfig {
     pub actor_lr: Option<f64>,
     /// What acts in the first `learning_starts` env steps.
     pub warmup_actions: WarmupActions,
+    /// Beyond the paper (TD3+BC's term): the actor loss also pulls the
+    /// deterministic action towards the replay buffer's actions:
+    /// `bc_weight mean (tanh(mu) - a)^2`. Keeps a warm-started actor (a
+    /// clone, a synthesised MES policy) near the behaviour its critics were
+    /// fitted on, where their values are trustworthy. 0 (default) is plain
+    /// SAC; TD3+BC's default is about 0.4 x the critics' mean |Q|.
+    pub bc_weight: f64,
 }
 
 /// The actions that fill the replay buffer before learning starts.
@@ -114,6 +130,7 @@ impl Default for SacConfig {
             critic_warmup_updates: 0,
             actor_lr: None,
             warmup_actions: WarmupActions::Uniform,
+            bc_weight: 0.0,
         }
     }
 }
@@ -154,7 +171,7 @@ impl SacConfig {
         if self.buffer_size > 50_000_000 {
             return Err(config_error("sac.buffer_size", self.buffer_size, "at most 50 000 000 transitions"));
         }
-        if let ActorKind::Mela { experts } | ActorKind::Moe { experts } = self.actor
+        if let ActorKind::Mela { experts } | ActorKind::Moe { experts, .. } = self.actor
             && experts == 0
         {
             return Err(config_error("sac.actor.experts", 0, "needs at least one expert"));
@@ -172,6 +189,9 @@ impl SacConfig {
             && !(c > 0.0)
         {
             return Err(config_error("sac.max_grad_norm", c, "must be positive"));
+        }
+        if !(self.bc_weight.is_finite() && self.bc_weight >= 0.0) {
+            return Err(config_error("sac.bc_weight", self.bc_weight, "must be finite and >= 0"));
         }
         if let Some(lr) = self.actor_lr
             && !(lr > 0.0 && lr.is_finite())

@@ -92,10 +92,16 @@ pub struct PolicyInputs<'t, T> {
     /// Measured joint positions in action units (`B x dim(A)`), for eq. 5.
     pub joint_pos: Option<Var>,
     pub log_std_bounds: (T, T),
+    /// Weight of the behaviour term (beyond the paper, as TD3+BC); 0 turns it off.
+    pub bc_weight: T,
+    /// The batch's stored actions (`B x dim(A)`), for the behaviour term.
+    pub bc_action: Option<Var>,
 }
 
 /// Eq. 6 with eq. 5: `mean(alpha log pi(a|s) - min_j Q_j(s, a)) + lambda mean ||mu(s) - q||_2`,
-/// `a = tanh(mu + sigma eps)` reparametrised so the gradient reaches the actor.
+/// `a = tanh(mu + sigma eps)` reparametrised so the gradient reaches the actor;
+/// with `bc_weight > 0` also the behaviour term `bc_weight mean (tanh(mu) - a_stored)^2`
+/// (TD3+BC's, with a fixed weight so the loss stays differentiable as written).
 pub fn policy_loss<T: Scalar, N: Network<T> + ?Sized>(
     g: &mut Graph<'_, T>,
     (actor, pa): (&N, &[Var]),
@@ -133,6 +139,13 @@ pub(crate) fn policy_tail<T: Scalar>(
         let mean = g.mean(norm);
         smooth = Some(mean);
         let weighted = g.scale(mean, inputs.smoothness);
+        loss = g.add(loss, weighted);
+    }
+    if let Some(stored) = inputs.bc_action.filter(|_| inputs.bc_weight > T::ZERO) {
+        let diff = g.sub(s.mean_action, stored);
+        let sq = g.square(diff);
+        let mse = g.mean(sq);
+        let weighted = g.scale(mse, inputs.bc_weight);
         loss = g.add(loss, weighted);
     }
     PolicyLoss { loss, log_prob: s.log_prob, per_sample, smooth }

@@ -42,7 +42,7 @@ impl PolicyNet {
         Ok(match config.actor {
             ActorKind::Mlp => PolicyNet::Mlp(Mlp::new(sizes(obs_dim, 2 * act_dim), rng)?),
             ActorKind::Mela { experts } => PolicyNet::Mela(MelaNet::new(&multi(experts), rng)?),
-            ActorKind::Moe { experts } => PolicyNet::Moe(MoeNet::new(&multi(experts), rng)?),
+            ActorKind::Moe { experts, blend } => PolicyNet::Moe(MoeNet::new(&multi(experts), rng)?.with_blend(blend)?),
         })
     }
 

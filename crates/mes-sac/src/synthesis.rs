@@ -34,7 +34,7 @@ pub struct SynthesisConfig {
 /// in stage 1. MoE blends actions, so experts keep their shapes and inputs.
 pub fn synthesise(experts: Vec<ExpertPolicy>, config: &SynthesisConfig, rng: &mut Rng) -> Result<PolicyNet, SacError> {
     let n = match config.kind {
-        ActorKind::Mela { experts } | ActorKind::Moe { experts } => experts,
+        ActorKind::Mela { experts } | ActorKind::Moe { experts, .. } => experts,
         ActorKind::Mlp => return Err(config_error("sac.actor.kind", "mlp", "stage 2 needs `mela` or `moe`")),
     };
     if n != experts.len() {
@@ -64,10 +64,10 @@ pub fn synthesise(experts: Vec<ExpertPolicy>, config: &SynthesisConfig, rng: &mu
     let gate_mlp = Mlp::new(MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity }, rng)?;
     let gate = BehaviourNet::new(gate_mlp, config.gate_inputs.clone(), config.obs_dim)?;
     Ok(match config.kind {
-        ActorKind::Moe { .. } => {
+        ActorKind::Moe { blend, .. } => {
             let inputs = experts.iter().map(|e| e.inputs.clone()).collect();
             let nets = experts.into_iter().map(|e| e.net).collect();
-            PolicyNet::Moe(MoeNet::from_parts(config.obs_dim, gate, nets, inputs)?)
+            PolicyNet::Moe(MoeNet::from_parts(config.obs_dim, gate, nets, inputs)?.with_blend(blend)?)
         }
         _ => {
             let (nets, inputs) = augment_to_common_shape(&experts)?;
@@ -107,7 +107,7 @@ fn augment_to_common_shape(experts: &[ExpertPolicy]) -> Result<(Vec<Mlp>, Vec<Ve
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use mes_nn::{MlpWorkspace, MoeWorkspace, seeded_rng, uniform};
+    use mes_nn::{MlpWorkspace, MoeBlend, MoeWorkspace, seeded_rng, uniform};
 
     use super::*;
     use crate::policy::{PolicyWorkspace, forward_one};
@@ -155,8 +155,12 @@ pub(crate) mod tests {
     #[test]
     fn moe_of_two_experts_blends_what_each_computes_on_its_own_inputs() {
         let (a, b) = (expert("a", vec![0, 2], 5, 4), expert("b", vec![6, 4, 1], 9, 5));
-        let actor =
-            synthesise(vec![a.clone(), b.clone()], &config(ActorKind::Moe { experts: 2 }), &mut seeded_rng(6)).unwrap();
+        let actor = synthesise(
+            vec![a.clone(), b.clone()],
+            &config(ActorKind::Moe { experts: 2, blend: MoeBlend::Outputs }),
+            &mut seeded_rng(6),
+        )
+        .unwrap();
         let PolicyNet::Moe(moe) = &actor else { panic!("a MoE actor") };
         let mut ws = MoeWorkspace::new(moe);
         let obs = [0.3, -1.0, 0.5, 2.0, -0.2, 1.1, 0.7];

@@ -18,11 +18,21 @@ use crate::eval::{evaluate_policy, scale_action};
 use crate::log::{EpochLog, EpochRow};
 use crate::{PolicyNet, ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats, WarmupActions};
 
-/// An extra reward term computed from a transition (e.g. a diversity
-/// discriminator), added to the env's reward and logged under its name.
+/// An extra reward term computed from a transition and the acting policy
+/// (e.g. the diversity discriminator, [`crate::DiversityHook`]), added to
+/// the env's reward and logged as the column `hook.<name>` (its mean per
+/// step). Its own learned state goes into every checkpoint.
 pub trait RewardHook: Send {
     fn name(&self) -> &str;
-    fn reward(&mut self, obs: &[f32], action: &[f32], next_obs: &[f32]) -> f64;
+    fn reward(&mut self, obs: &[f32], action: &[f32], next_obs: &[f32], actor: &PolicyNet) -> Result<f64, SacError>;
+    /// Writes the hook's state into a checkpoint directory being written.
+    fn save(&self, _dir: &Path) -> Result<(), SacError> {
+        Ok(())
+    }
+    /// Reads what [`RewardHook::save`] wrote.
+    fn restore(&mut self, _dir: &Path) -> Result<(), SacError> {
+        Ok(())
+    }
 }
 
 /// Counters a checkpoint restores.
@@ -45,7 +55,7 @@ pub struct Trainer {
     pub(crate) config_toml: String,
     env: Box<dyn Env>,
     eval_env: Box<dyn Env>,
-    hook: Option<Box<dyn RewardHook>>,
+    pub(crate) hook: Option<Box<dyn RewardHook>>,
     out: PathBuf,
     log: EpochLog,
 }
@@ -259,10 +269,25 @@ impl Trainer {
             scale_action(&action, space.low(), space.high(), &mut env_action);
             let st = self.env.step(&env_action);
             let mut reward = st.reward;
-            if let Some(h) = &mut self.hook {
-                reward += h.reward(&obs, &action, &st.obs);
-            }
             self.record_terms(&st.info.reward_terms, &mut term_sums);
+            let hooked = match &mut self.hook {
+                Some(h) if check_obs(&st.obs, obs_dim).is_ok() => {
+                    Some((h.reward(&obs, &action, &st.obs, &self.sac.actor), format!("hook.{}", h.name())))
+                }
+                _ => None,
+            };
+            if let Some((r, name)) = hooked {
+                let r = r.map_err(|e| self.with_epoch(e))?;
+                reward += r;
+                let i = self.progress.term_names.iter().position(|n| *n == name).unwrap_or_else(|| {
+                    self.progress.term_names.push(name);
+                    self.progress.term_names.len() - 1
+                });
+                if term_sums.len() <= i {
+                    term_sums.resize(i + 1, 0.0);
+                }
+                term_sums[i] += r;
+            }
             let next_ok = check_obs(&st.obs, obs_dim).is_ok() && reward.is_finite();
             let terminated = st.terminated || st.info.unstable || !next_ok;
             if next_ok {

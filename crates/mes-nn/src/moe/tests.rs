@@ -63,3 +63,99 @@ fn gradients_reach_the_gate_and_every_expert() {
         assert!(g.grad(*v).map_or(0.0, Tensor::sum_squares) > 0.0, "no gradient reached {name}");
     }
 }
+
+/// Experts with `[mu, log_std]` outputs (2 actions), blended as eq. 17.
+fn squashed_config() -> MultiExpertConfig {
+    MultiExpertConfig {
+        obs_dim: 5,
+        gate: MlpConfig { sizes: vec![3, 4, 2], hidden: Activation::Tanh, output: Activation::Identity },
+        gate_inputs: vec![0, 2, 4],
+        expert: MlpConfig { sizes: vec![2, 3, 4], hidden: Activation::Tanh, output: Activation::Identity },
+        expert_inputs: vec![vec![0, 1], vec![3, 4]],
+    }
+}
+
+/// `tanh` of the blended mean is the blend of the experts' `tanh(mu_i)`
+/// (eq. 17's action), not `tanh` of the blended `mu_i`; log-stds blend
+/// linearly; tape and `forward_into` agree; the blend survives a file.
+#[test]
+fn squashed_gaussian_blend_averages_the_experts_actions() {
+    let net = MoeNet::<f32>::new(&squashed_config(), &mut seeded_rng(8))
+        .unwrap()
+        .with_blend(MoeBlend::SquashedGaussian)
+        .unwrap();
+    let x: Tensor<f32> = uniform(12, 5, -3.0, 3.0, &mut seeded_rng(9));
+    let (y, alpha) = net.forward_batch(&x, &mut crate::TensorPool::new());
+    let mut ws = MoeWorkspace::new(&net);
+    let mut out = vec![0.0; 4];
+    let mut raw_blend_differs = false;
+    for b in 0..12 {
+        let (mut action, mut log_std, mut raw) = ([0.0f32; 2], [0.0f32; 2], [0.0f32; 2]);
+        for (i, (e, idx)) in net.experts().iter().zip(net.expert_inputs()).enumerate() {
+            let s: Vec<f32> = idx.iter().map(|&c| x.get(b, c)).collect();
+            let a = e.forward_batch(&Tensor::row_vector(&s), &mut crate::TensorPool::new());
+            for j in 0..2 {
+                action[j] += alpha.get(b, i) * a.get(0, j).tanh();
+                raw[j] += alpha.get(b, i) * a.get(0, j);
+                log_std[j] += alpha.get(b, i) * a.get(0, 2 + j);
+            }
+        }
+        net.forward_into(x.row(b), &mut ws, &mut out);
+        for j in 0..2 {
+            assert!((y.get(b, j).tanh() - action[j]).abs() < 1e-5, "tape row {b}");
+            assert!((out[j].tanh() - action[j]).abs() < 1e-5, "forward_into row {b}");
+            assert!((y.get(b, 2 + j) - log_std[j]).abs() < 1e-5 && (out[2 + j] - log_std[j]).abs() < 1e-5);
+            raw_blend_differs |= (raw[j].tanh() - action[j]).abs() > 1e-3;
+        }
+    }
+    assert!(raw_blend_differs, "the test would not tell the two blends apart");
+    let bytes = crate::save_bytes(&net, &[]).unwrap();
+    let back: MoeNet<f32> = crate::load_bytes(&bytes, std::path::Path::new("moe.safetensors")).unwrap();
+    assert_eq!(back, net);
+    let odd = MoeNet::<f32>::new(&config(), &mut seeded_rng(1)).unwrap();
+    let odd = MoeNet::from_parts(9, odd.gate().clone(), vec![odd.experts()[0].clone()], vec![vec![0, 1, 2]]);
+    assert!(odd.is_err(), "one expert under a two-output gate");
+}
+
+/// The eq. 17 forward against finite differences in f64, every parameter.
+#[test]
+fn squashed_gaussian_moe_gradient_check_in_f64() {
+    let net = MoeNet::<f32>::new(&squashed_config(), &mut seeded_rng(10))
+        .unwrap()
+        .with_blend(MoeBlend::SquashedGaussian)
+        .unwrap()
+        .cast::<f64>();
+    let x: Tensor<f64> = uniform(3, 5, -1.0, 1.0, &mut seeded_rng(11));
+    let weights = |rows: usize, cols: usize| Tensor::from_fn(rows, cols, |a, b| ((a * cols + b) as f64 + 1.0).sin());
+    let loss_of = |net: &MoeNet<f64>| {
+        let mut g = Graph::new();
+        let p = g.constants(net.params());
+        let xv = g.constant(&x);
+        let y = net.forward(&mut g, &p, xv);
+        let (rows, cols) = g.value(y).shape();
+        g.value(y).data().iter().zip(weights(rows, cols).data()).map(|(v, w)| v * w).sum::<f64>()
+    };
+    let mut g = Graph::new();
+    let p = g.params(net.params());
+    let xv = g.constant(&x);
+    let y = net.forward(&mut g, &p, xv);
+    let (rows, cols) = g.value(y).shape();
+    let r = g.input(weights(rows, cols));
+    let weighted = g.mul(y, r);
+    let loss = g.sum(weighted);
+    g.backward(loss).unwrap();
+    let grads = g.take_grads(&p);
+    let h = 1e-6;
+    for (k, grad) in grads.iter().enumerate() {
+        for j in 0..grad.len() {
+            let mut plus = net.clone();
+            plus.params_mut()[k].data_mut()[j] += h;
+            let mut minus = net.clone();
+            minus.params_mut()[k].data_mut()[j] -= h;
+            let numeric = (loss_of(&plus) - loss_of(&minus)) / (2.0 * h);
+            let analytic = grad.data()[j];
+            let err = (numeric - analytic).abs() / numeric.abs().max(analytic.abs()).max(1.0);
+            assert!(err < 1e-6, "{}[{j}]: analytic {analytic}, numeric {numeric}", net.param_names()[k]);
+        }
+    }
+}

@@ -11,7 +11,7 @@ use std::cell::OnceCell;
 
 use mes_nn::{Graph, Mlp, Module, Network, Tensor, TensorPool, Var};
 
-use super::{PolicyArgs, PolicyOut, entropy_of, finite, joint_pos_of};
+use super::{PolicyArgs, PolicyOut, entropy_of, finite};
 use crate::losses::{critic_first, critic_rest, half_mse, policy_tail};
 use crate::policy::{PolicyNet, Sample, sample};
 use crate::{Batch, SacError};
@@ -127,7 +127,7 @@ pub(super) fn policy_grads(
     let pa = g.params(actor.params());
     let x = g.constant(&batch.obs);
     let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
-    let inputs = args.inputs(joint_pos_of(&mut g, batch, args.eps.cols()));
+    let inputs = args.inputs(&mut g, batch);
     let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
     let sa = g.concat(&[x, s.action]);
     let (z1, z2) = (critic_first(&mut g, &p1, sa), critic_first(&mut g, &p2, sa));
@@ -174,7 +174,7 @@ fn loss_of_outputs(
     let q = m.minimum(o1, o2);
     let log_prob = m.constant(actor_tape.value(s.log_prob));
     let mean_action = m.constant(actor_tape.value(s.mean_action));
-    let inputs = args.inputs(joint_pos_of(&mut m, batch, args.eps.cols()));
+    let inputs = args.inputs(&mut m, batch);
     let pl = policy_tail(&mut m, &Sample { action: mean_action, log_prob, mean_action }, q, &inputs);
     m.backward(pl.loss)?;
     let loss = finite("pi_loss", f64::from(m.value(pl.loss).item()), args.update)?;

@@ -86,19 +86,27 @@ fn value_loss_gradient() {
 }
 
 /// The actor's gradient through the squashed sample, the log-probability
-/// and both (frozen) critics, with the smoothness term on.
+/// and both (frozen) critics, with the smoothness and behaviour terms on.
 #[test]
 fn policy_loss_gradient() {
     let (obs, eps, qpos) = (data(B, OBS, 9), data(B, ACT, 10), data(B, ACT, 11));
+    let stored = data(B, ACT, 18);
     let (q1, q2) = (net(OBS + ACT, 1, 12), net(OBS + ACT, 1, 13));
     let mut nets = [net(OBS, 2 * ACT, 14)];
     check("policy", &mut nets, &|n, grads| {
         let mut g = Graph::new();
         let pa = g.params(n[0].params());
         let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
-        let (o, q) = (g.constant(&obs), g.constant(&qpos));
-        let inputs =
-            PolicyInputs { eps: &eps, alpha: 0.3, smoothness: 0.7, joint_pos: Some(q), log_std_bounds: (-5.0, 2.0) };
+        let (o, q, a) = (g.constant(&obs), g.constant(&qpos), g.constant(&stored));
+        let inputs = PolicyInputs {
+            eps: &eps,
+            alpha: 0.3,
+            smoothness: 0.7,
+            joint_pos: Some(q),
+            log_std_bounds: (-5.0, 2.0),
+            bc_weight: 1.3,
+            bc_action: Some(a),
+        };
         let pl = policy_loss(&mut g, (&n[0], &pa), (&q1, &q2), (&p1, &p2), o, inputs);
         assert!(pl.smooth.is_some());
         let value = g.value(pl.loss).item();
