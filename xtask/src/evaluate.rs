@@ -190,7 +190,6 @@ pub struct Conditions {
 }
 
 impl Conditions {
-    #[cfg_attr(not(test), allow(dead_code))]
     pub fn plain(ranges: Ranges) -> Self {
         Self { ranges, pushes: false, fault: None, scene: SceneArg::Flat }
     }
@@ -210,7 +209,7 @@ pub struct EvaluateArgs {
     pub episodes: Option<usize>,
     /// Picks the held-out episode seeds: episode i resets with
     /// (seed ^ 0x6A09E667F3BCC909) * 0x94D049BB133111EB + i (wrapping).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Dynamics randomisation of Table 1 at full scale: training or test.
     #[arg(long, value_enum, default_value_t = Ranges::Training)]

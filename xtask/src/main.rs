@@ -3,6 +3,7 @@
 
 mod bench;
 mod evaluate;
+mod gate_trace;
 mod gate_warm_start;
 mod pipeline;
 mod play;
@@ -39,6 +40,8 @@ enum Command {
     Eval(train::EvalArgs),
     /// Evaluate a quadruped policy on a fixed suite (trot or gait_recovery) on held-out seeds; one JSON line.
     Evaluate(evaluate::EvaluateArgs),
+    /// The behaviour network's weights over a supine-start episode of a MES policy (Figure 11 top).
+    GateTrace(gate_trace::GateTraceArgs),
     /// Plot learning curves of runs named `<name>-s<seed>` (SVG and CSV).
     Plot(plot::PlotArgs),
     /// Train configs x seeds (resuming unfinished runs), then plot and summarise.
@@ -60,11 +63,53 @@ fn main() -> Result<()> {
         Command::Train(args) => train::train(&args),
         Command::Eval(args) => train::eval(&args),
         Command::Evaluate(args) => evaluate::run(&args),
+        Command::GateTrace(args) => gate_trace::run(&args),
         Command::Plot(args) => plot::run(&args),
         Command::Study(args) => study::run(&args),
         Command::SelectStates(args) => select_states::run(&args),
         Command::Play(args) => play::run(&args),
         Command::RecordReference(args) => play::record(&args),
         Command::Ship(args) => ship::run(&args),
+    }
+}
+
+#[cfg(test)]
+mod cli_tests {
+    use clap::Parser;
+
+    use super::*;
+
+    fn parse_error(args: &[&str]) -> String {
+        match Cli::try_parse_from(std::iter::once("xtask").chain(args.iter().copied())) {
+            Ok(_) => panic!("{args:?} parsed"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// A negative seed names the problem instead of "unexpected argument".
+    #[test]
+    fn a_negative_seed_is_refused_as_a_seed() {
+        for args in [
+            &["play", "--controller", "baseline-trot", "--seed", "-1"][..],
+            &["train", "--config", "configs/pendulum.toml", "--seed", "-1"],
+            &["evaluate", "--checkpoint", "x", "--suite", "trot", "--seed", "-3"],
+            &["pipeline", "--seed", "-1"],
+        ] {
+            let err = parse_error(args);
+            assert!(err.contains("is not a seed") && err.contains("18446744073709551615"), "{args:?}: {err}");
+        }
+        assert!(Cli::try_parse_from(["xtask", "play", "--controller", "baseline-trot", "--seed", "7"]).is_ok());
+    }
+
+    /// `--settle` at or past `--seconds` blames the two flags, before simulating.
+    #[test]
+    fn record_reference_checks_settle_against_seconds() {
+        let Command::RecordReference(args) =
+            Cli::try_parse_from(["xtask", "record-reference", "--seconds", "3", "--settle", "5"]).unwrap().command
+        else {
+            panic!("record-reference")
+        };
+        let err = play::record(&args).unwrap_err().to_string();
+        assert!(err.contains("--settle 5") && err.contains("--seconds 3"), "{err}");
     }
 }

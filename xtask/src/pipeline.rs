@@ -41,6 +41,11 @@ pub struct ExpertSpec {
     pub name: String,
     /// The expert's run config, relative to the workspace root.
     pub config: PathBuf,
+    /// With `--experts DIR`: the shipped expert `DIR/<from>` (default: the
+    /// name). Two experts of one skill (section 5.4.1's four experts) name
+    /// the same shipped expert under two names.
+    #[serde(default)]
+    pub from: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -170,7 +175,7 @@ pub struct PipelineArgs {
     #[arg(long)]
     experts: Option<PathBuf>,
     /// Overrides every stage's `train.seed`.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: Option<u64>,
 }
 
@@ -185,7 +190,7 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
     let mut reuse = args.reuse.clone();
     if let Some(dir) = &args.experts {
         for e in &config.expert {
-            let d = dir.join(&e.name);
+            let d = dir.join(e.from.as_deref().unwrap_or(&e.name));
             if !d.join("state.json").exists() {
                 bail!(
                     "--experts {}: no shipped expert {:?} ({} holds no state.json)",
@@ -705,6 +710,45 @@ mod tests {
         bad.stage2.diversity.as_mut().unwrap().discriminator.weight = -1.0;
         let err = bad.validate().unwrap_err().to_string();
         assert!(err.contains("diversity.weight"), "{err}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// Two copies of each shipped expert: four experts of one shape under
+    /// the gate, each copy reading the same checkpoint.
+    #[test]
+    fn a_shipped_expert_can_stand_in_twice() {
+        let mut config = PipelineConfig::load(&workspace_root().join("configs/pipeline/robust_mela4.toml")).unwrap();
+        config.stage2.gate_warm_start.as_mut().unwrap().episodes = 1;
+        config.profile.insert(
+            "test".into(),
+            Profile { expert_epochs: 1, stage2_epochs: 1, steps_per_epoch: Some(50), eval_episodes: Some(1) },
+        );
+        let out = std::env::temp_dir().join(format!("mes-pipeline-four-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let root = workspace_root().join("assets/experts");
+        let reuse =
+            config.expert.iter().map(|e| (e.name.clone(), root.join(e.from.as_deref().unwrap_or(&e.name)))).collect();
+        let options = Options {
+            profile: "test".into(),
+            seed: None,
+            reuse,
+            tweak: Some(Box::new(|c: &mut RunConfig| {
+                c.sac.batch_size = 16;
+                c.sac.learning_starts = 10;
+                c.train.progress = false;
+            })),
+        };
+        let summary = run_pipeline(&config, &out, &options).unwrap();
+        let record: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("stage2/synthesis.json")).unwrap()).unwrap();
+        let cks: Vec<&str> =
+            record["experts"].as_array().unwrap().iter().map(|e| e["checkpoint"].as_str().unwrap()).collect();
+        assert_eq!(cks.len(), 4);
+        assert!(cks[0] == cks[1] && cks[2] == cks[3] && cks[0] != cks[2], "{cks:?}");
+        assert_eq!(summary["stage2_task_returns"].as_array().unwrap().len(), 5, "{summary}");
+        let (actor, _) = load_actor(&out.join("stage2")).unwrap();
+        let PolicyNet::Mela(mela) = actor else { panic!("MELA") };
+        assert_eq!(mela.experts().len(), 4);
         std::fs::remove_dir_all(&out).unwrap();
     }
 

@@ -30,7 +30,7 @@ pub struct PlayArgs {
     trot: Option<PathBuf>,
     #[arg(long, default_value_t = 20.0)]
     seconds: f64,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: u64,
     /// Also write `trace.csv`, `summary.json` and `gait.svg` here.
     #[arg(long)]
@@ -222,13 +222,24 @@ pub struct RecordArgs {
     /// Seconds discarded at the start while the gait settles.
     #[arg(long, default_value_t = 5.0)]
     settle: f64,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: u64,
     #[arg(long, default_value = "assets/quadruped/trot_reference.csv")]
     out: PathBuf,
 }
 
 pub fn record(args: &RecordArgs) -> Result<()> {
+    if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
+        bail!("--seconds {}: must be in (0, 3600]", args.seconds);
+    }
+    if !(args.settle.is_finite() && args.settle >= 0.0 && args.settle < args.seconds) {
+        bail!(
+            "--settle {} with --seconds {}: the reference is recorded after the settling time, so --settle must be \
+             in [0, --seconds)",
+            args.settle,
+            args.seconds
+        );
+    }
     let mut env = controller_env(None, args.seconds)?;
     let mut trot = BaselineTrot::new(env.model(), trot_config(args.trot.as_deref())?)?;
     let (reference, summary) = trot.record_reference(&mut env, args.seed, args.seconds, args.settle)?;

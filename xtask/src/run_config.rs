@@ -187,3 +187,9 @@ mod tests {
         }
     }
 }
+
+/// `--seed` of every command: a whole number in `0..=u64::MAX`, with a
+/// message that says so (clap alone reads `-1` as an unknown flag).
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    s.trim().parse().map_err(|_| format!("`{s}` is not a seed: seeds are whole numbers from 0 to {}", u64::MAX))
+}

@@ -26,7 +26,7 @@ pub struct SelectArgs {
     #[arg(long)]
     config: PathBuf,
     /// Overrides `train.seed`.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Output directory (default: runs/<config name>-s<seed>).
     #[arg(long)]
@@ -70,7 +70,7 @@ impl StateSpaceTrainer for SacTrainer {
         let out = self.out.join(format!("iteration-{iteration}/run"));
         let resume = out.join("checkpoints/latest").exists();
         let trainer = train_run(&config, &out, resume).map_err(|e| format!("{e:#}"))?;
-        let mut env = config.make_env().map_err(|e| e.to_string())?;
+        let mut env = measurement_env(&config, trainer.epoch()).map_err(|e| e.to_string())?;
         let layout = env.layout().clone();
         let states = rollout_states(trainer.sac().actor(), env.as_mut(), self.states, config.train.seed);
         let sac = trainer.sac();
@@ -83,6 +83,14 @@ impl StateSpaceTrainer for SacTrainer {
         };
         Ok(Trained { value, states, layout })
     }
+}
+
+/// The env states are measured in: the run's, at the curriculum stage its
+/// last epoch trained at (`epochs` done), not the fresh env's first stage.
+fn measurement_env(config: &RunConfig, epochs: usize) -> Result<Box<dyn crate::run_config::LayoutEnv>> {
+    let mut env = config.make_env()?;
+    env.begin_epoch(epochs.saturating_sub(1));
+    Ok(env)
 }
 
 /// At least `n` observations met while the deterministic policy runs
@@ -144,4 +152,30 @@ fn write_summary(out: &Path, outcome: &mes_statesel::SelectionOutcome) -> Result
     let line = serde_json::json!({"iterations": outcome.iterations, "selected": outcome.vars, "removed_first_iteration": removed});
     std::fs::write(out.join("summary.json"), line.to_string())?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run_config::workspace_root;
+
+    /// The trot config's curriculum scales randomisation from 0 (epochs
+    /// 0-19) to 1 (from epoch 50); the env as constructed has the configured
+    /// ranges. States measured after 10 epochs come from the stage those
+    /// epochs trained at, not from the constructed env.
+    #[test]
+    fn states_are_measured_at_the_trained_curriculum_stage() {
+        let config = RunConfig::load(&workspace_root().join("configs/experts/trot.toml")).unwrap();
+        let obs_after = |env: &mut Box<dyn crate::run_config::LayoutEnv>| {
+            env.reset(Some(3));
+            (0..5).map(|_| env.step(&[0.0; 12]).obs).last().unwrap()
+        };
+        let mut measured = measurement_env(&config, 10).unwrap();
+        let mut constructed = config.make_env().unwrap();
+        let mut stage = config.make_env().unwrap();
+        stage.begin_epoch(9);
+        let (a, b, c) = (obs_after(&mut measured), obs_after(&mut constructed), obs_after(&mut stage));
+        assert_eq!(a, c, "the stage of the last trained epoch");
+        assert_ne!(a, b, "not the constructed env's full ranges");
+    }
 }

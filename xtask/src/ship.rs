@@ -52,7 +52,7 @@ pub fn run(args: &ShipArgs) -> Result<()> {
         eprintln!("note: the replay buffer is not shipped");
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let copied = checkpoint_files(&ck)?;
+    let mut copied = checkpoint_files(&ck)?;
     for name in &copied {
         let from = ck.join(name);
         std::fs::copy(&from, args.out.join(name)).with_context(|| format!("copying {}", from.display()))?;
@@ -60,7 +60,18 @@ pub fn run(args: &ShipArgs) -> Result<()> {
     if !copied.iter().any(|n| n == "actor.safetensors") || !copied.iter().any(|n| n == "state.json") {
         bail!("{}: not a checkpoint (no actor.safetensors / state.json)", ck.display());
     }
+    // A stage-2 run's record of what it was synthesised from and how it started.
+    let run_dir = ck.parent().filter(|p| p.ends_with("checkpoints")).and_then(Path::parent);
+    for name in ["synthesis.json", "start.json"] {
+        if let Some(from) = run_dir.map(|d| d.join(name)).filter(|f| f.is_file()) {
+            std::fs::copy(&from, args.out.join(name)).with_context(|| format!("copying {}", from.display()))?;
+            copied.push(name.to_string());
+        }
+    }
     let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)?;
+    let kind = state.get("actor_kind").and_then(|k| k.as_str()).unwrap_or("mlp").to_owned();
+    let what = if kind == "mlp" { "expert" } else { "MES policy" };
+    let suites = if kind == "mlp" { "<trot|gait_recovery>" } else { "robust" };
     let env = config.env.quadruped()?;
     let sim = config.env.sim_config();
     let observation = serde_json::json!({
@@ -76,12 +87,12 @@ pub fn run(args: &ShipArgs) -> Result<()> {
     std::fs::write(args.out.join("observation.json"), serde_json::to_string_pretty(&observation)? + "\n")?;
     let commit = git_commit().unwrap_or_else(|| "unknown".into());
     let readme = format!(
-        "# Shipped expert `{name}`\n\n\
+        "# Shipped {what} `{name}` ({kind} actor)\n\n\
          Produced by `{command}` (seed {seed}) at commit `{commit}`; shipped from `{ck}` \
          (epoch {epoch}, {steps} env steps) with `cargo xtask ship`.\n\n\
          Files: the checkpoint (`state.json`, `config.toml`, actor, critics, optimiser state; no replay \
          buffer), `observation.json` (observation variables, action mapping).\n\n\
-         - Evaluate: `cargo xtask evaluate --checkpoint {out} --suite <trot|gait_recovery>`\n\
+         - Evaluate: `cargo xtask evaluate --checkpoint {out} --suite {suites}`\n\
          - Watch: `cargo xtask play --checkpoint {out} --out DIR`\n\
          - Train on: `cargo xtask train --resume-from {out} --out runs/<name>` (a fresh replay buffer is \
            refilled first, so this is not bit-identical to the original run)\n\n{note}\n",

@@ -13,7 +13,7 @@ pub struct TrainArgs {
     #[arg(long, required_unless_present_any = ["resume", "resume_from"])]
     config: Option<PathBuf>,
     /// Overrides `train.seed`.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Output directory (default: runs/<config name>-s<seed>).
     #[arg(long)]
@@ -163,7 +163,7 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 10)]
     episodes: usize,
     /// Seed of the first episode; episode i uses seed + i.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: u64,
 }
 
