@@ -13,6 +13,7 @@ mod select_states;
 mod ship;
 mod study;
 mod train;
+mod tsne;
 mod warm_start;
 
 #[cfg(test)]
@@ -52,6 +53,8 @@ enum Command {
     RecordReference(play::RecordArgs),
     /// Automatic state selection (Algorithms 1 and 2) with SAC in the loop.
     SelectStates(select_states::SelectArgs),
+    /// t-SNE of the experts' activations in MES policies, with silhouette scores (Figure 15).
+    Tsne(tsne::TsneArgs),
     /// Copy a run's latest checkpoint into a shipped-expert directory (assets/experts/<name>).
     Ship(ship::ShipArgs),
 }
@@ -70,6 +73,7 @@ fn main() -> Result<()> {
         Command::Play(args) => play::run(&args),
         Command::RecordReference(args) => play::record(&args),
         Command::Ship(args) => ship::run(&args),
+        Command::Tsne(args) => tsne::run(&args),
     }
 }
 

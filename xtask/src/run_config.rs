@@ -136,6 +136,12 @@ impl RunConfig {
     }
 }
 
+/// `--seed` of every command: a whole number in `0..=u64::MAX`, with a
+/// message that says so (clap alone reads `-1` as an unknown flag).
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    s.trim().parse().map_err(|_| format!("`{s}` is not a seed: seeds are whole numbers from 0 to {}", u64::MAX))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,10 +192,4 @@ mod tests {
             assert_eq!(back, config, "{name} survives its resolved form");
         }
     }
-}
-
-/// `--seed` of every command: a whole number in `0..=u64::MAX`, with a
-/// message that says so (clap alone reads `-1` as an unknown flag).
-pub fn parse_seed(s: &str) -> Result<u64, String> {
-    s.trim().parse().map_err(|_| format!("`{s}` is not a seed: seeds are whole numbers from 0 to {}", u64::MAX))
 }

@@ -211,6 +211,23 @@ impl Mlp<f32> {
         out.copy_from_slice(&a[..width]);
     }
 
+    /// Every layer's output after its activation, concatenated (hidden
+    /// layers, then the output): what the t-SNE analysis of section 6
+    /// embeds. Allocates; not for control loops.
+    pub fn activations(&self, x: &[f32]) -> Vec<f32> {
+        assert_eq!(x.len(), self.input_dim(), "Mlp::activations: input width");
+        let mut h = x.to_vec();
+        let mut all = Vec::new();
+        for (l, layer) in self.layers.iter().enumerate() {
+            let mut y = layer.bias.data().to_vec();
+            gemv_acc(&mut y, &h, layer.weight.data(), 1.0);
+            self.activation(l).apply_in_place(&mut y);
+            all.extend_from_slice(&y);
+            h = y;
+        }
+        all
+    }
+
     /// Batched inference without gradients; intermediate buffers come from
     /// and return to `pool`.
     pub fn forward_batch(&self, x: &Tensor<f32>, pool: &mut TensorPool<f32>) -> Tensor<f32> {
@@ -221,5 +238,26 @@ impl Mlp<f32> {
         let out = g.value(y).clone();
         *pool = g.into_pool();
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{seeded_rng, uniform};
+
+    /// The last layer's activations are the output; the hidden ones have
+    /// the hidden widths and are non-negative after ReLU.
+    #[test]
+    fn activations_end_with_the_output_and_follow_the_layer_sizes() {
+        let config = MlpConfig { sizes: vec![5, 7, 6, 3], hidden: Activation::Relu, output: Activation::Tanh };
+        let net = Mlp::<f32>::new(config.clone(), &mut seeded_rng(1)).unwrap();
+        let x = uniform::<f32>(1, 5, -2.0, 2.0, &mut seeded_rng(2)).into_vec();
+        let acts = net.activations(&x);
+        assert_eq!(acts.len(), 7 + 6 + 3);
+        assert!(acts[..13].iter().all(|&a| a >= 0.0));
+        let mut out = vec![0.0; 3];
+        net.forward_into(&x, &mut MlpWorkspace::new(&config), &mut out);
+        assert_eq!(&acts[13..], &out[..]);
     }
 }
