@@ -230,6 +230,19 @@ impl Sac {
         }
     }
 
+    /// With `freeze_experts`, zeroes the gradients of a MELA or MoE actor's
+    /// experts (Adam then leaves them exactly as they are: its moments stay 0).
+    fn mask_frozen_experts(&self, grads: &mut [Tensor]) {
+        let gate = match (&self.actor, self.config.freeze_experts) {
+            (PolicyNet::Mela(n), true) => n.gate().params().len(),
+            (PolicyNet::Moe(n), true) => n.gate().params().len(),
+            _ => return,
+        };
+        for g in grads.iter_mut().skip(gate) {
+            g.data_mut().fill(0.0);
+        }
+    }
+
     /// One gradient update of every network on `batch` (section 3.2). The
     /// first `critic_warmup_updates` leave the actor and the temperature as
     /// they are.
@@ -284,6 +297,7 @@ impl Sac {
             let (mut out, v_loss) = policy?;
             stats.pi_loss = out.record(&mut stats);
             if !frozen {
+                self.mask_frozen_experts(&mut out.grads);
                 self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
             }
             let grads = std::mem::take(&mut out.grads);
@@ -320,13 +334,14 @@ impl Sac {
             };
             stats.q_loss = self.critic_apply(critic, if parallel { Home::PerCritic } else { Home::Main })?;
             let qs = (&self.q1, &self.q2);
-            let out = if parallel {
+            let mut out = if parallel {
                 split::policy_grads(&mut self.pool, &mut self.side, &self.actor, qs, batch, args)?
             } else {
                 policy_grads(&mut self.pool, &self.actor, qs, batch, args)?
             };
             stats.pi_loss = out.record(&mut stats);
             if !frozen {
+                self.mask_frozen_experts(&mut out.grads);
                 self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
             }
             give_back(&mut self.pool, out.grads);

@@ -94,6 +94,10 @@ pub struct SacConfig {
     /// fitted on, where their values are trustworthy. 0 (default) is plain
     /// SAC; TD3+BC's default is about 0.4 x the critics' mean |Q|.
     pub bc_weight: f64,
+    /// MES stage 2 beyond the paper (which trains experts and gate
+    /// together): only the behaviour network learns; the experts keep
+    /// their stage-1 weights. No effect on an MLP actor.
+    pub freeze_experts: bool,
 }
 
 /// The actions that fill the replay buffer before learning starts.
@@ -131,6 +135,7 @@ impl Default for SacConfig {
             actor_lr: None,
             warmup_actions: WarmupActions::Uniform,
             bc_weight: 0.0,
+            freeze_experts: false,
         }
     }
 }

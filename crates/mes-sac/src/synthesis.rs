@@ -209,6 +209,41 @@ pub(crate) mod tests {
         assert!(err.contains("before training"), "{err}");
     }
 
+    /// `sac.freeze_experts`: updates move the gate only, in both variants.
+    #[test]
+    fn frozen_experts_keep_their_weights_while_the_gate_learns() {
+        use crate::{Batch, Sac, SacConfig, Variant};
+        for variant in [Variant::ValueNet, Variant::TwinQ] {
+            let experts = vec![expert("a", vec![0, 1, 2], 6, 1), expert("b", vec![3, 4, 5, 6], 6, 2)];
+            let mela = synthesise(experts, &config(ActorKind::Mela { experts: 2 }), &mut seeded_rng(2)).unwrap();
+            let sac_config = SacConfig {
+                actor: ActorKind::Mela { experts: 2 },
+                variant,
+                hidden: vec![8],
+                batch_size: 4,
+                freeze_experts: true,
+                ..SacConfig::default()
+            };
+            let mut sac = Sac::new(sac_config, 7, 2, &mut seeded_rng(0)).unwrap();
+            sac.set_actor(mela.clone()).unwrap();
+            let mut rng = seeded_rng(1);
+            for _ in 0..3 {
+                let batch = Batch {
+                    obs: uniform(4, 7, -1.0, 1.0, &mut rng),
+                    act: uniform(4, 2, -1.0, 1.0, &mut rng),
+                    reward: uniform(4, 1, -1.0, 1.0, &mut rng),
+                    next_obs: uniform(4, 7, -1.0, 1.0, &mut rng),
+                    done: mes_nn::Tensor::zeros(4, 1),
+                    joint_pos: mes_nn::Tensor::zeros(4, 0),
+                };
+                sac.update(&batch, &mut rng).unwrap();
+            }
+            let (PolicyNet::Mela(after), PolicyNet::Mela(before)) = (sac.actor(), &mela) else { panic!("MELA") };
+            assert_eq!(after.experts(), before.experts(), "{variant:?}: experts frozen");
+            assert_ne!(after.gate(), before.gate(), "{variant:?}: the gate learns");
+        }
+    }
+
     #[test]
     fn mismatched_experts_and_configs_are_errors_that_say_what() {
         let two = || vec![expert("a", vec![0], 5, 1), expert("b", vec![1], 5, 2)];
