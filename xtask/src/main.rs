@@ -18,6 +18,8 @@ mod warm_start;
 
 #[cfg(test)]
 mod experts_tests;
+#[cfg(test)]
+mod train_tests;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

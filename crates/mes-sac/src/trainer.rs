@@ -223,6 +223,7 @@ impl Trainer {
                 bar.set_message(format!("eval return {r:.1}"));
             }
             bar.inc(1);
+            stall_if_asked(&self.out, self.progress.epoch);
             let every = self.train.checkpoint_every;
             if (every > 0 && self.progress.epoch.is_multiple_of(every)) || self.progress.epoch == total {
                 crate::checkpoint::save(self, &self.out.join("checkpoints"))?;
@@ -390,6 +391,21 @@ impl Trainer {
                 value: "NaN or inf".into(),
             },
             other => other,
+        }
+    }
+}
+
+/// Fault injection for the kill -9 test (`xtask`'s `train_tests.rs`): with
+/// `MES_FAULT_STALL_AFTER_LOG=N`, the process stops after epoch `N`'s log
+/// row is written and before its checkpoint, writes `OUT/stalled`, and
+/// waits there to be killed. Unset (always, outside that test) it costs one
+/// environment lookup an epoch.
+fn stall_if_asked(out: &Path, epoch: usize) {
+    let Ok(at) = std::env::var("MES_FAULT_STALL_AFTER_LOG") else { return };
+    if at.trim().parse::<usize>() == Ok(epoch) {
+        let _ = std::fs::write(out.join("stalled"), epoch.to_string());
+        loop {
+            std::thread::sleep(std::time::Duration::from_secs(1));
         }
     }
 }
