@@ -13,16 +13,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use mes_env::Catalogue;
-use mes_nn::{GateWorkspace, MoeBlend, seeded_rng};
+use mes_nn::{MoeBlend, seeded_rng};
 use mes_sac::{
     ActorKind, Discriminator, DiscriminatorConfig, DiversityHook, ExpertPolicy, PolicyNet, SynthesisConfig, Trainer,
-    eval_seed, evaluate_policy, evaluate_policy_states, load_actor, mean_std, resolve_checkpoint, synthesise,
+    load_actor, resolve_checkpoint, synthesise,
 };
 use serde::{Deserialize, Serialize};
 
 use crate::gate_warm_start::{GateWarmStart, gate_warm_start};
 use crate::run_config::{RunConfig, workspace_root};
-use crate::train::{run_summary, train_run};
+use crate::train::train_run;
 
 /// A pipeline file (`configs/pipeline/*.toml`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -519,86 +519,6 @@ fn load_experts(
         .collect()
 }
 
-/// Stage-2 task returns of every expert alone (embedded as a one-expert
-/// MELA, which acts exactly as the expert) and of the synthesised policy,
-/// on the same evaluation episodes.
-fn summarise(
-    config: &PipelineConfig,
-    stage2: &RunConfig,
-    experts: &[ExpertPolicy],
-    expert_dirs: &[PathBuf],
-    stage2_dir: &Path,
-) -> Result<serde_json::Value> {
-    let episodes = stage2.train.eval_episodes.max(1);
-    let seeds: Vec<u64> = (0..episodes as u64).map(|i| eval_seed(stage2.train.seed ^ 0x7069_7065, i)).collect();
-    // Episodes end at the env's own time limit; this only caps a runaway.
-    let max_steps = 100_000;
-    let mut env = stage2.make_env()?;
-    // The difficulty (curriculum stage) the run's own last evaluation saw.
-    env.begin_epoch(stage2.train.epochs.saturating_sub(1));
-    let obs_dim = env.layout().dim();
-    let mut rows = Vec::new();
-    for (e, dir) in experts.iter().zip(expert_dirs) {
-        let alone = SynthesisConfig {
-            kind: ActorKind::Mela { experts: 1 },
-            obs_dim,
-            gate_inputs: vec![0],
-            gate_hidden: vec![1],
-        };
-        let actor = synthesise(vec![e.clone()], &alone, &mut seeded_rng(0))?;
-        let (mean, std) = mean_std(&evaluate_policy(&actor, env.as_mut(), &seeds, max_steps));
-        rows.push(serde_json::json!({"policy": format!("expert {}", e.name), "run": dir.display().to_string(), "return_mean": mean, "return_std": std}));
-    }
-    let (mes, _) = load_actor(stage2_dir)?;
-    let mut states = Vec::new();
-    let (mean, std) = mean_std(&evaluate_policy_states(&mes, env.as_mut(), &seeds, max_steps, &mut states));
-    rows.push(serde_json::json!({"policy": format!("MES ({})", config.stage2.blend), "run": stage2_dir.display().to_string(), "return_mean": mean, "return_std": std}));
-    let start: serde_json::Value = match std::fs::read_to_string(stage2_dir.join("start.json")) {
-        Ok(text) => {
-            serde_json::from_str(&text).with_context(|| format!("parsing {}/start.json", stage2_dir.display()))?
-        }
-        Err(_) => serde_json::Value::Null,
-    };
-    Ok(serde_json::json!({
-        "stage2": run_summary(stage2_dir)?,
-        "stage2_start": start,
-        "episodes": episodes,
-        "stage2_task_returns": rows,
-        "gate_usage": gate_usage(&mes, &states, experts),
-    }))
-}
-
-/// How the behaviour network weighs each expert over the states the MES
-/// policy met in the evaluation: the mean of `alpha_i`, and the share of
-/// steps in which expert `i` has the largest weight.
-fn gate_usage(actor: &PolicyNet, states: &[Vec<f32>], experts: &[ExpertPolicy]) -> serde_json::Value {
-    let gate = match actor {
-        PolicyNet::Mela(n) => n.gate(),
-        PolicyNet::Moe(n) => n.gate(),
-        PolicyNet::Mlp(_) => return serde_json::Value::Null,
-    };
-    let n = gate.num_experts();
-    let mut ws = GateWorkspace::new(gate);
-    let (mut alpha, mut mean, mut top) = (vec![0.0f32; n], vec![0.0f64; n], vec![0usize; n]);
-    for s in states {
-        gate.forward_into(s, &mut ws, &mut alpha);
-        for (m, &a) in mean.iter_mut().zip(&alpha) {
-            *m += f64::from(a);
-        }
-        let best = alpha.iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1)).map_or(0, |(i, _)| i);
-        top[best] += 1;
-    }
-    let steps = states.len().max(1) as f64;
-    let rows: Vec<_> = experts
-        .iter()
-        .enumerate()
-        .map(|(i, e)| {
-            serde_json::json!({"expert": e.name, "alpha_mean": mean[i] / steps, "largest_weight_share": top[i] as f64 / steps})
-        })
-        .collect();
-    serde_json::json!({"steps": states.len(), "experts": rows})
-}
-
 fn task_name(t: &mes_sim::tasks::TaskConfig) -> &'static str {
     use mes_sim::tasks::TaskConfig as T;
     match t {
@@ -609,204 +529,8 @@ fn task_name(t: &mes_sim::tasks::TaskConfig) -> &'static str {
     }
 }
 
+mod summary;
 #[cfg(test)]
-mod tests {
-    use super::*;
+mod tests;
 
-    fn pendulum_pipeline(blend: &str) -> PipelineConfig {
-        let text = format!(
-            r#"
-            [[expert]]
-            name = "v"
-            config = "configs/pendulum.toml"
-            [[expert]]
-            name = "twinq"
-            config = "configs/pendulum-twinq.toml"
-            [stage2]
-            config = "configs/pendulum.toml"
-            blend = "{blend}"
-            gate_vars = ["theta_dot"]
-            [profile.test]
-            expert_epochs = 1
-            stage2_epochs = 1
-            steps_per_epoch = 300
-            eval_episodes = 1
-            "#
-        );
-        let config: PipelineConfig = toml::from_str(&text).unwrap();
-        config.validate().unwrap();
-        config
-    }
-
-    fn small() -> Options {
-        Options {
-            profile: "test".into(),
-            seed: None,
-            reuse: Vec::new(),
-            tweak: Some(Box::new(|c: &mut RunConfig| {
-                c.sac.hidden = vec![32, 32];
-                c.sac.batch_size = 64;
-                c.sac.learning_starts = 100;
-                c.train.threads = 1;
-                c.train.progress = false;
-            })),
-        }
-    }
-
-    #[test]
-    fn both_stages_run_resume_and_evaluate_every_policy_on_the_stage_two_task() {
-        for blend in ["mela", "moe"] {
-            let out = std::env::temp_dir().join(format!("mes-pipeline-{blend}-{}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&out);
-            let config = pendulum_pipeline(blend);
-            let summary = run_pipeline(&config, &out, &small()).unwrap();
-            for dir in ["experts/v", "experts/twinq", "stage2"] {
-                assert!(out.join(dir).join("checkpoints/latest").exists(), "{blend}: {dir}");
-            }
-            let stage2 = std::fs::read_to_string(out.join("stage2/config.toml")).unwrap();
-            assert!(stage2.contains(&format!("kind = \"{blend}\"")) && stage2.contains("experts = 2"), "{stage2}");
-            let rows = summary["stage2_task_returns"].as_array().unwrap();
-            assert_eq!(rows.len(), 3, "{summary}");
-            assert!(rows.iter().all(|r| r["return_mean"].as_f64().is_some_and(f64::is_finite)), "{summary}");
-            let usage = summary["gate_usage"]["experts"].as_array().unwrap();
-            let alpha: f64 = usage.iter().map(|u| u["alpha_mean"].as_f64().unwrap()).sum();
-            let share: f64 = usage.iter().map(|u| u["largest_weight_share"].as_f64().unwrap()).sum();
-            assert!((alpha - 1.0).abs() < 1e-4 && (share - 1.0).abs() < 1e-9, "{summary}");
-            assert!(summary["gate_usage"]["steps"].as_u64().unwrap() >= 200, "one 200-step episode: {summary}");
-            // A second call finds every stage finished and resumes to the same result.
-            let again = run_pipeline(&config, &out, &small()).unwrap();
-            assert_eq!(summary, again);
-            // The stage-2 directory also resumes as a plain run (`cargo xtask train --resume`).
-            let stage2 = RunConfig::load(&out.join("stage2/config.toml")).unwrap();
-            crate::train::train_run(&stage2, &out.join("stage2"), true).unwrap();
-            // Other experts under a finished stage 2 are refused, not mixed in.
-            let options = Options { reuse: vec![("twinq".into(), out.join("experts/v"))], ..small() };
-            let err = format!("{:#}", run_pipeline(&config, &out, &options).unwrap_err());
-            assert!(err.contains("synthesis.json") && err.contains("other experts"), "{err}");
-            std::fs::remove_dir_all(&out).unwrap();
-        }
-    }
-
-    #[test]
-    fn the_diversity_term_is_logged_and_checkpointed() {
-        let out = std::env::temp_dir().join(format!("mes-pipeline-diversity-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&out);
-        let mut config = pendulum_pipeline("moe");
-        let disc = DiscriminatorConfig { hidden: vec![16], batch_size: 32, capacity: 1000, ..Default::default() };
-        config.stage2.diversity = Some(DiversitySpec { vars: vec!["theta_dot".into()], discriminator: disc });
-        config.validate().unwrap();
-        run_pipeline(&config, &out, &small()).unwrap();
-        let log = std::fs::read_to_string(out.join("stage2/log.csv")).unwrap();
-        let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
-        let col = header.iter().position(|h| h.contains("hook.diversity")).unwrap_or_else(|| panic!("{header:?}"));
-        let value: f64 = log.lines().nth(1).unwrap().split(',').nth(col).unwrap().parse().unwrap();
-        assert!(value.is_finite() && value != 0.0, "{log}");
-        let latest = std::fs::read_to_string(out.join("stage2/checkpoints/latest")).unwrap();
-        assert!(out.join("stage2/checkpoints").join(latest.trim()).join("discriminator.safetensors").exists());
-        // Resuming reads the discriminator back.
-        crate::train::train_run(&RunConfig::load(&out.join("stage2/config.toml")).unwrap(), &out.join("stage2"), true)
-            .unwrap();
-        let mut bad = config.clone();
-        bad.stage2.diversity.as_mut().unwrap().discriminator.weight = -1.0;
-        let err = bad.validate().unwrap_err().to_string();
-        assert!(err.contains("diversity.weight"), "{err}");
-        std::fs::remove_dir_all(&out).unwrap();
-    }
-
-    /// Two copies of each shipped expert: four experts of one shape under
-    /// the gate, each copy reading the same checkpoint.
-    #[test]
-    fn a_shipped_expert_can_stand_in_twice() {
-        let mut config = PipelineConfig::load(&workspace_root().join("configs/pipeline/robust_mela4.toml")).unwrap();
-        config.stage2.gate_warm_start.as_mut().unwrap().episodes = 1;
-        config.profile.insert(
-            "test".into(),
-            Profile { expert_epochs: 1, stage2_epochs: 1, steps_per_epoch: Some(50), eval_episodes: Some(1) },
-        );
-        let out = std::env::temp_dir().join(format!("mes-pipeline-four-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&out);
-        let root = workspace_root().join("assets/experts");
-        let reuse =
-            config.expert.iter().map(|e| (e.name.clone(), root.join(e.from.as_deref().unwrap_or(&e.name)))).collect();
-        let options = Options {
-            profile: "test".into(),
-            seed: None,
-            reuse,
-            tweak: Some(Box::new(|c: &mut RunConfig| {
-                c.sac.batch_size = 16;
-                c.sac.learning_starts = 10;
-                c.train.progress = false;
-            })),
-        };
-        let summary = run_pipeline(&config, &out, &options).unwrap();
-        let record: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("stage2/synthesis.json")).unwrap()).unwrap();
-        let cks: Vec<&str> =
-            record["experts"].as_array().unwrap().iter().map(|e| e["checkpoint"].as_str().unwrap()).collect();
-        assert_eq!(cks.len(), 4);
-        assert!(cks[0] == cks[1] && cks[2] == cks[3] && cks[0] != cks[2], "{cks:?}");
-        assert_eq!(summary["stage2_task_returns"].as_array().unwrap().len(), 5, "{summary}");
-        let (actor, _) = load_actor(&out.join("stage2")).unwrap();
-        let PolicyNet::Mela(mela) = actor else { panic!("MELA") };
-        assert_eq!(mela.experts().len(), 4);
-        std::fs::remove_dir_all(&out).unwrap();
-    }
-
-    #[test]
-    fn a_finished_run_can_stand_in_for_an_expert() {
-        let out = std::env::temp_dir().join(format!("mes-pipeline-reuse-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&out);
-        let config = pendulum_pipeline("mela");
-        run_pipeline(&config, &out, &small()).unwrap();
-        let reused = out.join("reused");
-        let options = Options { reuse: vec![("twinq".into(), out.join("experts/twinq"))], ..small() };
-        let summary = run_pipeline(&config, &reused, &options).unwrap();
-        assert!(!reused.join("experts/twinq").exists(), "the reused expert was not trained again");
-        assert!(summary["stage2_task_returns"][1]["run"].as_str().unwrap().ends_with("experts/twinq"));
-        std::fs::remove_dir_all(&out).unwrap();
-    }
-
-    #[test]
-    fn a_reused_run_of_another_task_is_refused_before_stage_one() {
-        let config = PipelineConfig::load(&workspace_root().join("configs/pipeline/robust_locomotion.toml")).unwrap();
-        let out = std::env::temp_dir().join(format!("mes-pipeline-wrong-task-{}", std::process::id()));
-        let trot = workspace_root().join("assets/experts/trot");
-        let options = Options { profile: "quick".into(), reuse: vec![("gait_recovery".into(), trot)], ..small() };
-        let err = format!("{:#}", run_pipeline(&config, &out, &options).unwrap_err());
-        assert!(err.contains("expert gait_recovery") && err.contains("\"trot\""), "{err}");
-        assert!(!out.join("experts").exists(), "nothing trained");
-        let _ = std::fs::remove_dir_all(&out);
-    }
-
-    #[test]
-    fn bad_pipelines_fail_before_anything_trains_and_say_where() {
-        let out = std::env::temp_dir().join(format!("mes-pipeline-bad-{}", std::process::id()));
-        let config = pendulum_pipeline("mela");
-        let err = run_pipeline(&config, &out, &Options { profile: "nope".into(), ..small() }).unwrap_err();
-        assert!(format!("{err:#}").contains("profile.nope") && format!("{err:#}").contains("test"), "{err:#}");
-        let options = Options { reuse: vec![("ghost".into(), out.clone())], ..small() };
-        let err = run_pipeline(&config, &out, &options).unwrap_err();
-        assert!(format!("{err:#}").contains("ghost"), "{err:#}");
-        let mut gate = config.clone();
-        gate.stage2.gate_vars = Some(vec!["no_such_var".into()]);
-        let err = run_pipeline(&gate, &out, &small()).unwrap_err();
-        assert!(format!("{err:#}").contains("no_such_var"), "{err:#}");
-        assert!(!out.join("experts").exists(), "nothing trained before the error");
-        // An expert of another depth cannot be blended by MELA: refused before stage 1.
-        let deep = out.join("deep.toml");
-        std::fs::create_dir_all(&out).unwrap();
-        let text = std::fs::read_to_string(workspace_root().join("configs/pendulum.toml")).unwrap();
-        std::fs::write(&deep, text.replace("hidden = [256, 256]", "hidden = [256, 256, 256]")).unwrap();
-        let mut mixed = config.clone();
-        mixed.expert[1].config = deep.clone();
-        let options = Options { tweak: None, ..small() };
-        let err = format!("{:#}", run_pipeline(&mixed, &out, &options).unwrap_err());
-        assert!(err.contains("sac.hidden") && err.contains("twinq"), "{err}");
-        assert!(!out.join("experts").exists(), "nothing trained before the error");
-        let mut blend = config.clone();
-        blend.stage2.blend = "average".into();
-        let err = blend.validate().unwrap_err();
-        assert!(err.to_string().contains("stage2.blend") && err.to_string().contains("average"), "{err}");
-        let _ = std::fs::remove_dir_all(&out);
-    }
-}
+use summary::summarise;
