@@ -3,6 +3,7 @@
 //! allocator of their own.
 
 mod alloc;
+mod fuzz;
 mod nn;
 mod pd;
 mod reward;

@@ -205,7 +205,7 @@ pub struct EvaluateArgs {
     #[arg(long, value_enum)]
     pub suite: Suite,
     /// Episodes, at least 1 (default: 20 for trot, 50 for gait_recovery).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::run_config::parse_count, allow_hyphen_values = true)]
     pub episodes: Option<usize>,
     /// Picks the held-out episode seeds: episode i resets with
     /// (seed ^ 0x6A09E667F3BCC909) * 0x94D049BB133111EB + i (wrapping).

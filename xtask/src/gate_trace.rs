@@ -22,7 +22,7 @@ pub struct GateTraceArgs {
     /// The first held-out robust-suite episode (from this seed on) that starts supine.
     #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: u64,
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     seconds: f64,
     /// Where `gate_trace.csv` and `gate.svg` go.
     #[arg(long)]

@@ -107,6 +107,28 @@ mod cli_tests {
         assert!(Cli::try_parse_from(["xtask", "play", "--controller", "baseline-trot", "--seed", "7"]).is_ok());
     }
 
+    /// Negative durations and counts reach the commands' own checks instead
+    /// of clap's "unexpected argument".
+    #[test]
+    fn negative_numbers_are_values_not_flags() {
+        let err = parse_error(&["eval", "--checkpoint", "x", "--episodes", "-1"]);
+        assert!(err.contains("`-1` is not a count"), "{err}");
+        let Command::Play(args) =
+            Cli::try_parse_from(["xtask", "play", "--controller", "baseline-trot", "--seconds", "-5"]).unwrap().command
+        else {
+            panic!("play")
+        };
+        let err = play::run(&args).unwrap_err().to_string();
+        assert!(err.contains("--seconds -5") && err.contains("(0, 3600]"), "{err}");
+        let Command::RecordReference(args) =
+            Cli::try_parse_from(["xtask", "record-reference", "--settle", "-1"]).unwrap().command
+        else {
+            panic!("record-reference")
+        };
+        let err = play::record(&args).unwrap_err().to_string();
+        assert!(err.contains("--settle -1"), "{err}");
+    }
+
     /// `--settle` at or past `--seconds` blames the two flags, before simulating.
     #[test]
     fn record_reference_checks_settle_against_seconds() {

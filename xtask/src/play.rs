@@ -28,7 +28,7 @@ pub struct PlayArgs {
     /// Gait parameters for `baseline-trot` (a TOML `TrotConfig`).
     #[arg(long)]
     trot: Option<PathBuf>,
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     seconds: f64,
     #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: u64,
@@ -217,10 +217,10 @@ pub struct RecordArgs {
     /// Gait parameters (a TOML `TrotConfig`); defaults otherwise.
     #[arg(long)]
     trot: Option<PathBuf>,
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     seconds: f64,
     /// Seconds discarded at the start while the gait settles.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
     settle: f64,
     #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
     seed: u64,

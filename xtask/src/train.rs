@@ -160,7 +160,7 @@ pub struct EvalArgs {
     /// A run directory or one of its checkpoint directories.
     #[arg(long)]
     checkpoint: PathBuf,
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = crate::run_config::parse_count, allow_hyphen_values = true)]
     episodes: usize,
     /// Seed of the first episode; episode i uses seed + i.
     #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]

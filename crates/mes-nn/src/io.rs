@@ -20,8 +20,33 @@ pub trait Persist: Module<f32> + Sized {
     /// Written to the metadata `kind` and checked on load.
     const KIND: &'static str;
     fn config_json(&self) -> String;
-    /// An all-zero network of the shape the JSON describes.
-    fn zeros_from_config(json: &str) -> Result<Self, String>;
+    /// An all-zero network of the shape the JSON describes, refused if it
+    /// has more than `max_params` parameters: a file holds every parameter,
+    /// so a config bigger than the file is corrupt, and building it first
+    /// would abort on the allocation (`sizes` of 10^6 x 10^6).
+    fn zeros_from_config(json: &str, max_params: usize) -> Result<Self, String>;
+}
+
+/// Parameters of an MLP with `config`'s sizes (weights and biases), `None`
+/// past `usize::MAX`.
+fn mlp_params(config: &MlpConfig) -> Option<usize> {
+    config.sizes.windows(2).try_fold(0usize, |n, w| n.checked_add(w[0].checked_mul(w[1])?.checked_add(w[1])?))
+}
+
+/// Takes `config`'s parameters out of `budget`, or says why it cannot.
+fn spend(what: &str, config: &MlpConfig, budget: &mut usize) -> Result<(), String> {
+    match mlp_params(config) {
+        Some(n) if n <= *budget => {
+            *budget -= n;
+            Ok(())
+        }
+        n => Err(format!(
+            "{what} sizes {:?} need {} parameters, more than the file's {} remaining values",
+            config.sizes,
+            n.map_or_else(|| "over 2^64".to_string(), |n| n.to_string()),
+            budget
+        )),
+    }
 }
 
 impl Persist for Mlp<f32> {
@@ -31,8 +56,9 @@ impl Persist for Mlp<f32> {
         serde_json::to_string(self.config()).expect("config serialises")
     }
 
-    fn zeros_from_config(json: &str) -> Result<Self, String> {
+    fn zeros_from_config(json: &str, max_params: usize) -> Result<Self, String> {
         let config: MlpConfig = serde_json::from_str(json).map_err(|e| e.to_string())?;
+        spend("the MLP's", &config, &mut { max_params })?;
         Mlp::zeros(config).map_err(|e| e.to_string())
     }
 }
@@ -73,8 +99,13 @@ impl PartsConfig {
         serde_json::to_string(&c).expect("config serialises")
     }
 
-    fn zeros(json: &str) -> Result<(Parts, Option<MoeBlend>), String> {
+    fn zeros(json: &str, max_params: usize) -> Result<(Parts, Option<MoeBlend>), String> {
         let c: PartsConfig = serde_json::from_str(json).map_err(|e| e.to_string())?;
+        let mut budget = max_params;
+        spend("the gate's", &c.gate, &mut budget)?;
+        for (i, e) in c.experts.iter().enumerate() {
+            spend(&format!("expert {i}'s"), e, &mut budget)?;
+        }
         let gate = Mlp::zeros(c.gate).map_err(|e| e.to_string())?;
         let gate = BehaviourNet::new(gate, c.gate_inputs, c.obs_dim).map_err(|e| e.to_string())?;
         let experts =
@@ -90,8 +121,8 @@ impl Persist for MelaNet<f32> {
         PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs(), None)
     }
 
-    fn zeros_from_config(json: &str) -> Result<Self, String> {
-        let ((obs, gate, experts, inputs), blend) = PartsConfig::zeros(json)?;
+    fn zeros_from_config(json: &str, max_params: usize) -> Result<Self, String> {
+        let ((obs, gate, experts, inputs), blend) = PartsConfig::zeros(json, max_params)?;
         if blend.is_some() {
             return Err("a MELA net has no `blend`".into());
         }
@@ -106,8 +137,8 @@ impl Persist for MoeNet<f32> {
         PartsConfig::of(self.input_dim(), self.gate(), self.experts(), self.expert_inputs(), Some(self.blend()))
     }
 
-    fn zeros_from_config(json: &str) -> Result<Self, String> {
-        let ((obs, gate, experts, inputs), blend) = PartsConfig::zeros(json)?;
+    fn zeros_from_config(json: &str, max_params: usize) -> Result<Self, String> {
+        let ((obs, gate, experts, inputs), blend) = PartsConfig::zeros(json, max_params)?;
         MoeNet::from_parts(obs, gate, experts, inputs)
             .and_then(|n| n.with_blend(blend.unwrap_or(MoeBlend::Outputs)))
             .map_err(|e| e.to_string())
@@ -267,7 +298,9 @@ pub fn load_bytes<N: Persist>(bytes: &[u8], path: &Path) -> Result<N, NnError> {
             message: format!("kind is `{kind}`, expected `{}`", N::KIND),
         });
     }
-    let mut net = N::zeros_from_config(&get("config")?)
+    // Every parameter is in the file, so the file bounds the network's size.
+    let held = file.tensors().iter().map(|(_, v)| v.data().len() / 4).sum();
+    let mut net = N::zeros_from_config(&get("config")?, held)
         .map_err(|message| NnError::Metadata { path: path.into(), message: format!("config: {message}") })?;
     fill(&mut net, &file, path)?;
     Ok(net)

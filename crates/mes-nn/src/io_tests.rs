@@ -93,3 +93,24 @@ fn save_is_atomic_and_refuses_non_finite_weights() {
     assert!(missing.to_string().contains("nope.safetensors"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Found by `tests/fuzz.rs`: a config whose sizes the file cannot hold was
+/// built first, and a multi-terabyte allocation aborted the process.
+#[test]
+fn a_config_bigger_than_the_file_is_an_error_not_an_abort() {
+    let mlp = Mlp::<f32>::new(MlpConfig::paper(5, 3), &mut seeded_rng(7)).unwrap();
+    let huge = r#"{"sizes":[5,1000000,1000000,3],"hidden":"relu","output":"identity"}"#;
+    let past_usize = r#"{"sizes":[5,4294967296,4294967296,3],"hidden":"relu","output":"identity"}"#;
+    for (config, need) in [(huge, "1000010000003"), (past_usize, "over 2^64")] {
+        let bytes = save_bytes(&mlp, &[("config", config)]).unwrap();
+        let err = load_bytes::<Mlp>(&bytes, Path::new(P)).unwrap_err().to_string();
+        assert!(err.starts_with(&format!("{P}: bad metadata: config: the MLP's sizes")), "{err}");
+        assert!(err.contains(need) && err.contains("more than the file's 68099"), "{err}");
+    }
+    // The same for each part of a MELA or MoE net: the budget is shared.
+    let m = mela();
+    let config = m.config_json().replace(r#""sizes":[3,8,2]"#, r#""sizes":[3,100000000,2]"#);
+    assert_ne!(config, m.config_json(), "the test grows an expert");
+    let err = load_bytes::<MelaNet>(&save_bytes(&m, &[("config", &config)]).unwrap(), Path::new(P)).unwrap_err();
+    assert!(err.to_string().contains("expert 0's sizes [3, 100000000, 2]"), "{err}");
+}

@@ -144,7 +144,7 @@ impl RewardSpec {
                 return Err(invalid(&term.name, "name", format!("{:?}", term.name), "appears twice"));
             }
             check_weight(term.weight).map_err(|r| invalid(&term.name, "weight", term.weight.to_string(), r))?;
-            check_tolerance(term.kernel != KernelSpec::Indicator, term.tolerance)
+            check_tolerance(term.kernel != KernelSpec::Indicator, term.tolerance, c)
                 .map_err(|(value, reason)| invalid(&term.name, "tolerance", value, reason))?;
         }
         for term in &self.task.terms {
@@ -162,6 +162,9 @@ impl RewardSpec {
             }
         }
         let task_sum: f64 = self.task.terms.iter().map(|t| t.weight).sum();
+        if !task_sum.is_finite() {
+            return Err(invalid("task", "terms", task_sum.to_string(), "the weights' sum overflows"));
+        }
         if self.normalise && !(task_sum > 0.0) {
             return Err(invalid("task", "terms", task_sum.to_string(), "normalise needs a positive weight sum"));
         }
@@ -170,10 +173,13 @@ impl RewardSpec {
                 .map_err(|r| invalid("imitation", "weight", imitation.weight.to_string(), r))?;
             for (name, sub, has_tolerance) in imitation.parts() {
                 check_weight(sub.weight).map_err(|r| invalid(name, "weight", sub.weight.to_string(), r))?;
-                check_tolerance(has_tolerance, sub.tolerance)
+                check_tolerance(has_tolerance, sub.tolerance, c)
                     .map_err(|(value, reason)| invalid(name, "tolerance", value, reason))?;
             }
             let sum: f64 = imitation.parts().iter().map(|(_, sub, _)| sub.weight).sum();
+            if !sum.is_finite() {
+                return Err(invalid("imitation", "weight", sum.to_string(), "the weights' sum overflows"));
+            }
             if self.normalise && !(sum > 0.0) {
                 return Err(invalid("imitation", "weight", sum.to_string(), "normalise needs a positive weight sum"));
             }
@@ -243,9 +249,22 @@ fn check_weight(weight: f64) -> Result<(), &'static str> {
     if weight.is_finite() && weight >= 0.0 { Ok(()) } else { Err("must be finite and non-negative") }
 }
 
-fn check_tolerance(needed: bool, tolerance: Option<f64>) -> Result<(), (String, &'static str)> {
+/// `boundary_reward` is the validated `c` of eq. 11.
+fn check_tolerance(needed: bool, tolerance: Option<f64>, boundary_reward: f64) -> Result<(), (String, &'static str)> {
     match (needed, tolerance) {
-        (true, Some(t)) if t.is_finite() && t > 0.0 => Ok(()),
+        (true, Some(t)) if t.is_finite() && t > 0.0 => {
+            // A tolerance of 1e-200 gave kappa = inf, and exp(-inf * 0) a NaN reward at the target.
+            let kappa = kappa_from_tolerance(t, boundary_reward);
+            if kappa.is_finite() && kappa > 0.0 {
+                Ok(())
+            } else {
+                // Debug prints 1e-200 where Display writes out two hundred digits.
+                Err((
+                    format!("{t:?}"),
+                    "is out of range: kappa = -ln(boundary_reward) / tolerance^2 must be finite and > 0",
+                ))
+            }
+        }
         (true, Some(t)) => Err((t.to_string(), "must be finite and positive")),
         (true, None) => Err(("(missing)".into(), "an RBF term needs a tolerance")),
         (false, Some(t)) => Err((t.to_string(), "an indicator term has no tolerance")),
@@ -367,6 +386,25 @@ mod tests {
                 assert!(err.contains(part), "{part:?} not in {err:?}");
             }
         }
+    }
+
+    /// Found by `tests/fuzz.rs`: finite tolerances whose square under- or
+    /// overflows, and weights whose sum overflows, were accepted (a NaN or
+    /// zero reward at the target).
+    #[test]
+    fn tolerances_and_weights_out_of_float_range_are_errors() {
+        for bad in ["3.9e-177", "1e-160", "1e200"] {
+            let err = error_for(&GOOD.replace("tolerance = 0.2", &format!("tolerance = {bad}")));
+            for part in ["configs/rewards/bad.toml", "`z_pos`", "`tolerance`", "kappa", &format!("= {bad}:")] {
+                assert!(err.contains(part), "{part:?} not in {err:?}");
+            }
+        }
+        let two = GOOD.replace("weight = 4.0", "weight = 1e308")
+            + "[[task.terms]]\nname = \"y\"\nweight = 1e308\nkernel = \"indicator\"\n";
+        let err = error_for(&two);
+        assert!(err.contains("`terms`") && err.contains("overflows"), "{err}");
+        let err = error_for(&two.replace("name = \"stand\"", "name = \"stand\"\nnormalise = false"));
+        assert!(err.contains("overflows"), "{err}");
     }
 
     #[test]

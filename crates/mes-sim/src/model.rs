@@ -79,7 +79,9 @@ impl QuadrupedModel {
         let urdf_err = |message: String| SimError::Urdf { path: path.into(), message };
         let model_err = |message: String| SimError::Model { path: path.into(), message };
         // Parse with urdf-rs first so syntax errors read as such; the loader panics on none of them then.
-        let parsed = urdf_rs::read_from_string(text).map_err(|e| urdf_err(e.to_string()))?;
+        let parsed = urdf_rs::read_from_string(text).map_err(|e| urdf_err(explain_xml_error(text, e.to_string())))?;
+        // A non-finite or non-positive size reaches rapier as is: refuse it here, by name.
+        check_numbers(&parsed).map_err(model_err)?;
         // rapier3d-urdf panics on a joint naming a link that does not exist.
         for joint in &parsed.joints {
             for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
@@ -287,6 +289,140 @@ impl QuadrupedModel {
     }
 }
 
+/// The message for a URDF that urdf-rs refused. Its XML parser says only
+/// "No elements found" for a file cut short, so the text is scanned for the
+/// first construct left open (or closed out of turn) and that is named.
+fn explain_xml_error(text: &str, parser: String) -> String {
+    if text.trim().is_empty() {
+        return "the file is empty".into();
+    }
+    match xml_structure_error(text) {
+        Some(detail) => format!("the XML is truncated or malformed: {detail} (parser: {parser})"),
+        None if parser == "No elements found" => {
+            "the XML holds no element: the file is truncated before `<robot>`, or is not URDF".into()
+        }
+        None => parser,
+    }
+}
+
+/// The first nesting fault of `text`: a comment, tag or element that is
+/// never closed, or a closing tag that does not match. `None` if the tags
+/// balance (whatever else is wrong).
+fn xml_structure_error(text: &str) -> Option<String> {
+    // Lines are counted only for the one construct reported.
+    let line = |pos: usize| text[..pos].matches('\n').count() + 1;
+    let mut open: Vec<(&str, usize)> = Vec::new();
+    let mut i = 0;
+    while let Some(off) = text[i..].find('<') {
+        let start = i + off;
+        let tail = &text[start..];
+        let special = [("<!--", "-->", "comment"), ("<![CDATA[", "]]>", "CDATA section"), ("<?", "?>", "`<?...?>`")];
+        if let Some((_, end, what)) = special.iter().find(|(begin, _, _)| tail.starts_with(begin)) {
+            let Some(k) = tail.find(end) else {
+                return Some(format!("the {what} that starts on line {} is never closed", line(start)));
+            };
+            i = start + k + end.len();
+            continue;
+        }
+        // A tag ends at the first `>` outside a quoted attribute value.
+        let mut quote = None;
+        let Some(len) = tail.char_indices().skip(1).find_map(|(k, c)| {
+            match (quote, c) {
+                (None, '"' | '\'') => quote = Some(c),
+                (Some(q), c) if c == q => quote = None,
+                (None, '>') => return Some(k),
+                _ => {}
+            }
+            None
+        }) else {
+            return Some(format!("the tag that starts on line {} is never closed (`>` missing)", line(start)));
+        };
+        let inner = &tail[1..len];
+        if let Some(closing) = inner.strip_prefix('/') {
+            let name = tag_name(closing.trim_start());
+            match open.pop() {
+                Some((n, _)) if n == name => {}
+                Some((n, at)) => {
+                    let (l, opened) = (line(start), line(at));
+                    return Some(format!("`</{name}>` on line {l} closes `<{n}>` from line {opened}"));
+                }
+                None => return Some(format!("`</{name}>` on line {} closes no element", line(start))),
+            }
+        } else if !inner.starts_with('!') && !inner.ends_with('/') {
+            open.push((tag_name(inner), start));
+        }
+        i = start + len + 1;
+    }
+    let (name, at) = open.last()?;
+    let l = line(*at);
+    Some(format!("element `<{name}>` opened on line {l} is never closed ({} element(s) left open)", open.len()))
+}
+
+/// Every number rapier is given must be finite (also once rounded to its
+/// [`Real`]), and every size positive: the first one that is not, named by
+/// link or joint and field.
+fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), String> {
+    fn finite(what: &dyn Fn() -> String, values: &[f64]) -> Result<(), String> {
+        match values.iter().find(|v| !(v.is_finite() && (**v as Real).is_finite())) {
+            // Debug prints 1e300 where Display writes out three hundred digits.
+            Some(v) => Err(format!("{} = {v:?}: must be finite (|x| < {:e})", what(), Real::MAX)),
+            None => Ok(()),
+        }
+    }
+    fn positive(what: &dyn Fn() -> String, values: &[f64]) -> Result<(), String> {
+        finite(what, values)?;
+        match values.iter().find(|v| !(**v > 0.0)) {
+            Some(v) => Err(format!("{} = {v:?}: must be > 0", what())),
+            None => Ok(()),
+        }
+    }
+    let pose = |what: &dyn Fn() -> String, p: &urdf_rs::Pose| {
+        finite(&|| format!("{} origin xyz", what()), &p.xyz.0)?;
+        finite(&|| format!("{} origin rpy", what()), &p.rpy.0)
+    };
+    let geometry = |what: &dyn Fn() -> String, g: &urdf_rs::Geometry| match g {
+        urdf_rs::Geometry::Box { size } => positive(&|| format!("{} box size", what()), &size.0),
+        urdf_rs::Geometry::Sphere { radius } => positive(&|| format!("{} sphere radius", what()), &[*radius]),
+        urdf_rs::Geometry::Cylinder { radius, length } | urdf_rs::Geometry::Capsule { radius, length } => {
+            positive(&|| format!("{} radius and length", what()), &[*radius, *length])
+        }
+        urdf_rs::Geometry::Mesh { scale, .. } => {
+            scale.as_ref().map_or(Ok(()), |s| finite(&|| format!("{} mesh scale", what()), &s.0))
+        }
+    };
+    for l in &robot.links {
+        let link = || format!("link `{}`", l.name);
+        let inertial = &l.inertial;
+        pose(&|| format!("{}: inertial", link()), &inertial.origin)?;
+        finite(&|| format!("{}: mass", link()), &[inertial.mass.value])?;
+        let i = &inertial.inertia;
+        finite(&|| format!("{}: inertia", link()), &[i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz])?;
+        let shapes = l.visual.iter().map(|v| ("visual", &v.name, &v.origin, &v.geometry));
+        for (kind, name, origin, geom) in
+            shapes.chain(l.collision.iter().map(|c| ("collision", &c.name, &c.origin, &c.geometry)))
+        {
+            let what = || format!("{}: {kind} `{}`", link(), name.as_deref().unwrap_or("(unnamed)"));
+            pose(&what, origin)?;
+            geometry(&what, geom)?;
+        }
+    }
+    for j in &robot.joints {
+        let joint = || format!("joint `{}`", j.name);
+        pose(&joint, &j.origin)?;
+        finite(&|| format!("{}: axis", joint()), &j.axis.xyz.0)?;
+        let l = &j.limit;
+        finite(&|| format!("{}: limit", joint()), &[l.lower, l.upper, l.effort, l.velocity])?;
+        if let Some(d) = &j.dynamics {
+            finite(&|| format!("{}: dynamics", joint()), &[d.damping, d.friction])?;
+        }
+    }
+    Ok(())
+}
+
+fn tag_name(tag: &str) -> &str {
+    tag.split(|c: char| c.is_whitespace() || c == '/').next().unwrap_or("")
+}
+
 fn urdf_pose(p: &urdf_rs::Pose) -> Pose {
     let t = Vector::new(p.xyz[0] as Real, p.xyz[1] as Real, p.xyz[2] as Real);
     let r = Rotation::from_euler(EulerRot::ZYX, p.rpy[2] as Real, p.rpy[1] as Real, p.rpy[0] as Real);
@@ -296,6 +432,14 @@ fn urdf_pose(p: &urdf_rs::Pose) -> Pose {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The error for `text`; a model that loads fails the test without its (huge) Debug.
+    fn error(text: &str, p: &Path) -> String {
+        match QuadrupedModel::from_urdf_str(text, p) {
+            Ok(_) => panic!("{}: accepted", p.display()),
+            Err(e) => e.to_string(),
+        }
+    }
 
     #[test]
     fn the_shipped_robot_loads_with_anymal_like_figures() {
@@ -326,5 +470,66 @@ mod tests {
         assert_ne!(bad, text, "the test edits a child link");
         let err = QuadrupedModel::from_urdf_str(&bad, p).unwrap_err().to_string();
         assert!(err.contains("bad.urdf") && err.contains("child link `LF_SHIN` does not exist"), "{err}");
+    }
+
+    /// Found by `tests/fuzz.rs`: non-finite numbers (also finite ones past
+    /// f32) and non-positive sizes reached rapier unchecked.
+    #[test]
+    fn non_finite_numbers_and_non_positive_sizes_are_errors_naming_the_element() {
+        let text = std::fs::read_to_string(QuadrupedModel::default_path()).unwrap();
+        let p = Path::new("bad.urdf");
+        let joint = text.find("<joint name=\"LH_HFE\"").unwrap();
+        let cases = [
+            // (text to replace after `from`, its replacement, what the error must say)
+            (joint, "xyz=\"0 0.09 0\"", "xyz=\"0 -1e300 0\"", "joint `LH_HFE` origin xyz = -1e300: must be finite"),
+            (joint, "xyz=\"0 0.09 0\"", "xyz=\"0 inf 0\"", "joint `LH_HFE` origin xyz = inf: must be finite"),
+            (joint, "velocity=\"12\"", "velocity=\"NaN\"", "joint `LH_HFE`: limit = NaN: must be finite"),
+            (0, "ixx=\"0.1505\"", "ixx=\"inf\"", "link `base`: inertia = inf: must be finite"),
+            (
+                0,
+                "<box size=\"0.53 0.27 0.2\"/></geometry>\n    </collision>",
+                "<box size=\"0.53 0.27 1e39\"/></geometry>\n    </collision>",
+                "box size = 1e39: must be finite",
+            ),
+            (
+                0,
+                "<box size=\"0.53 0.27 0.2\"/>",
+                "<box size=\"0.53 -0.27 0.2\"/>",
+                "link `base`: visual `(unnamed)` box size = -0.27: must be > 0",
+            ),
+            (0, "<sphere radius=\"0.03\"/>", "<sphere radius=\"0\"/>", "sphere radius = 0.0: must be > 0"),
+        ];
+        for (from, old, new, says) in cases {
+            let at = from + text[from..].find(old).unwrap_or_else(|| panic!("`{old}` not in the URDF"));
+            let bad = format!("{}{new}{}", &text[..at], &text[at + old.len()..]);
+            let err = error(&bad, p);
+            assert!(err.starts_with("bad.urdf: ") && err.contains(says), "{new}: {err}");
+        }
+    }
+
+    #[test]
+    fn a_truncated_urdf_says_truncated_and_names_the_file() {
+        // Issue 16, item 10: a URDF cut short said only "No elements found".
+        let text = std::fs::read_to_string(QuadrupedModel::default_path()).unwrap();
+        let path = std::env::temp_dir().join(format!("mes-truncated-{}.urdf", std::process::id()));
+        std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+        let err = QuadrupedModel::load(&path).err().map(|e| e.to_string());
+        std::fs::remove_file(&path).unwrap();
+        let err = err.expect("a truncated URDF loads");
+        assert!(err.contains(&path.display().to_string()), "{err}");
+        assert!(err.contains("truncated") && err.contains("is never closed"), "{err}");
+        // Every cut, not only the half: each names the file and says why.
+        let p = Path::new("cut.urdf");
+        for cut in (1..text.len()).step_by(97) {
+            let Some(head) = text.get(..cut) else { continue };
+            let err = error(head, p);
+            assert!(err.starts_with("cut.urdf: not a valid URDF: "), "cut at {cut}: {err}");
+            assert!(err.contains("truncated"), "cut at {cut}: {err}");
+        }
+        let err = error(" \n", p);
+        assert_eq!(err, "cut.urdf: not a valid URDF: the file is empty");
+        // Tags closed out of turn are named with their lines.
+        let err = error("<robot name='r'>\n<link name='a'>\n</robot>", p);
+        assert!(err.contains("`</robot>` on line 3 closes `<link>` from line 2"), "{err}");
     }
 }

@@ -206,7 +206,12 @@ impl Reference {
             frames.push(Self::frame(&row));
         }
         if frames.len() < 2 {
-            return Err(err(0, "needs at least two frames".into()));
+            let found = match frames.len() {
+                0 => "no frames".to_string(),
+                n => format!("only {n} frame"),
+            };
+            let message = format!("{found} after the header; a reference needs at least two rows");
+            return Err(SimError::Parse { file: file.into(), message });
         }
         Ok(Self { period_s, frames })
     }
@@ -269,5 +274,24 @@ mod tests {
         lines[5] = lines[5].rsplit_once(',').unwrap().0.to_string();
         let err = Reference::from_csv(&lines.join("\n"), "r.csv").unwrap_err().to_string();
         assert!(err.contains("line 6") && err.contains("44 columns"), "{err}");
+    }
+
+    #[test]
+    fn a_reference_without_frames_says_so_and_names_the_file() {
+        // Issue 16, item 10: a header with no rows said "line 0: needs at least two frames".
+        let text = reference().to_csv();
+        let head: String = text.lines().take(2).map(|l| format!("{l}\n")).collect();
+        let err = Reference::from_csv(&head, "trot.csv").unwrap_err().to_string();
+        assert!(err.starts_with("trot.csv: ") && err.contains("no frames"), "{err}");
+        assert!(!err.contains("line 0"), "{err}");
+        let one: String = text.lines().take(3).map(|l| format!("{l}\n")).collect();
+        let err = Reference::from_csv(&one, "trot.csv").unwrap_err().to_string();
+        assert!(err.starts_with("trot.csv: ") && err.contains("1 frame") && !err.contains("line 0"), "{err}");
+        // Through `load`, the path is named.
+        let path = std::env::temp_dir().join(format!("mes-ref-empty-{}.csv", std::process::id()));
+        std::fs::write(&path, &head).unwrap();
+        let err = Reference::load(&path).unwrap_err().to_string();
+        std::fs::remove_file(&path).unwrap();
+        assert!(err.contains(&path.display().to_string()) && err.contains("no frames"), "{err}");
     }
 }
