@@ -361,6 +361,7 @@ pub fn load_policy(dir: &Path) -> Result<(PolicyNet, RunConfig, PathBuf)> {
         }
     };
     let config = RunConfig::load(&ck.join("config.toml"))?;
+    crate::play::check_actor_matches_config(&actor, &config, &ck)?;
     Ok((actor, config, ck))
 }
 

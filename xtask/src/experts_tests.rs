@@ -195,3 +195,16 @@ fn the_shipped_mes_policy_runs_the_robust_suite() {
     assert!(v["steps"].as_u64().unwrap() > 100, "{line}");
     assert!(v["success_rate"].as_f64().is_some_and(|s| (0.0..=1.0).contains(&s)), "{line}");
 }
+
+/// A checkpoint whose actor file is not the one its config describes (issue
+/// 16, item 5): an error naming the checkpoint and both sizes, for `eval`,
+/// `play` and `evaluate` alike.
+#[test]
+fn an_actor_unlike_its_own_config_is_refused() {
+    let (actor, dir) = mes_sac::load_actor(&expert("trot")).unwrap();
+    let mut config = RunConfig::load(&dir.join("config.toml")).unwrap();
+    crate::play::check_actor_matches_config(&actor, &config, &dir).unwrap();
+    config.sac.hidden = vec![32, 32];
+    let err = crate::play::check_actor_matches_config(&actor, &config, &dir).unwrap_err().to_string();
+    assert!(err.contains("[256, 256]") && err.contains("[32, 32]") && err.contains("trot"), "{err}");
+}

@@ -275,12 +275,16 @@ pub fn run_pipeline(config: &PipelineConfig, out: &Path, options: &Options) -> R
             // A reused run must be of the expert's task (a trot run is no gait-recovery expert).
             let kind = |c: &RunConfig| c.env.task.as_ref().map(std::mem::discriminant);
             if kind(r) != kind(run) || r.env.name != run.env.name {
+                let describe = |c: &RunConfig| match &c.env.task {
+                    Some(t) => format!("task `{}` (env `{}`)", task_name(t), c.env.name),
+                    None => format!("env `{}` (no task)", c.env.name),
+                };
                 bail!(
-                    "expert {}: the reused run is of task {:?}, the expert's config ({}) of {:?}",
+                    "expert {}: the reused run is of {}, the expert's config ({}) of {}",
                     spec.name,
-                    r.env.task.as_ref().map(task_name),
+                    describe(r),
                     spec.config.display(),
-                    run.env.task.as_ref().map(task_name)
+                    describe(run)
                 );
             }
         }

@@ -97,6 +97,7 @@ pub fn run(args: &PlayArgs) -> Result<()> {
             let mut env = spec.quadruped()?;
             let space = mes_env::Env::action_space(&env).clone();
             check_actor_fits(&actor, mes_env::Env::observation_space(&env).dim(), space.dim(), &dir)?;
+            check_actor_matches_config(&actor, &config, &dir)?;
             let mut ws = PolicyWorkspace::new(&actor);
             let d = space.dim();
             let (mut raw, mut a) = (vec![0.0f32; 2 * d], vec![0.0f32; d]);
@@ -257,6 +258,24 @@ pub fn record(args: &RecordArgs) -> Result<()> {
             "seed": args.seed,
         })
     );
+    Ok(())
+}
+
+/// A plain MLP actor whose hidden sizes are not its own run config's
+/// `sac.hidden` (a file copied in from another run) is an error naming the
+/// checkpoint; MES actors take their experts' sizes, not the config's.
+pub fn check_actor_matches_config(actor: &mes_sac::PolicyNet, config: &RunConfig, dir: &Path) -> Result<()> {
+    if let mes_sac::PolicyNet::Mlp(net) = actor {
+        let sizes = &net.config().sizes;
+        let hidden = &sizes[1..sizes.len() - 1];
+        if hidden != config.sac.hidden.as_slice() {
+            bail!(
+                "{}: the actor's hidden sizes are {hidden:?}, its config.toml says `sac.hidden` = {:?}: the files come from different runs",
+                dir.display(),
+                config.sac.hidden
+            );
+        }
+    }
     Ok(())
 }
 

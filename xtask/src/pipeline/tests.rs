@@ -163,7 +163,7 @@ fn a_reused_run_of_another_task_is_refused_before_stage_one() {
     let trot = workspace_root().join("assets/experts/trot");
     let options = Options { profile: "quick".into(), reuse: vec![("gait_recovery".into(), trot)], ..small() };
     let err = format!("{:#}", run_pipeline(&config, &out, &options).unwrap_err());
-    assert!(err.contains("expert gait_recovery") && err.contains("\"trot\""), "{err}");
+    assert!(err.contains("expert gait_recovery") && err.contains("task `trot`"), "{err}");
     assert!(!out.join("experts").exists(), "nothing trained");
     let _ = std::fs::remove_dir_all(&out);
 }
