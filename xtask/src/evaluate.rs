@@ -36,7 +36,7 @@ use mes_sim::{
 };
 use serde::Serialize;
 
-use crate::run_config::{EnvSpec, RunConfig, workspace_root};
+use mes_pipeline::{EnvSpec, RunConfig, workspace_root};
 pub use robust::*;
 pub use suites::*;
 
@@ -205,11 +205,11 @@ pub struct EvaluateArgs {
     #[arg(long, value_enum)]
     pub suite: Suite,
     /// Episodes, at least 1 (default: 20 for trot, 50 for gait_recovery).
-    #[arg(long, value_parser = crate::run_config::parse_count, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::cli::parse_count, allow_hyphen_values = true)]
     pub episodes: Option<usize>,
     /// Picks the held-out episode seeds: episode i resets with
     /// (seed ^ 0x6A09E667F3BCC909) * 0x94D049BB133111EB + i (wrapping).
-    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Dynamics randomisation of Table 1 at full scale: training or test.
     #[arg(long, value_enum, default_value_t = Ranges::Training)]

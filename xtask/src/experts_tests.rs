@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use indicatif::ProgressBar;
 
 use crate::evaluate::{EvaluateArgs, Ranges, Suite, evaluate};
-use crate::run_config::{RunConfig, workspace_root};
+use mes_pipeline::{RunConfig, workspace_root};
 
 fn expert(name: &str) -> PathBuf {
     workspace_root().join("assets/experts").join(name)
@@ -58,7 +58,7 @@ fn a_warm_started_expert_run_trains_end_to_end() {
     config.validate().unwrap();
     let out = std::env::temp_dir().join(format!("mes-expert-e2e-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let trainer = crate::train::train_run(&config, &out, false).unwrap();
+    let trainer = mes_pipeline::train_run(&config, &out, false).unwrap();
     assert_eq!(trainer.epoch(), 1);
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("warm_start.json")).unwrap()).unwrap();
@@ -81,7 +81,7 @@ fn training_resumes_from_a_shipped_expert_refilling_its_buffer_first() {
     let mut config = RunConfig::load(&out.join("config.toml")).unwrap();
     config.train.epochs = epoch + 1;
     config.train.progress = false;
-    let trainer = crate::train::train_run(&config, &out, true).unwrap();
+    let trainer = mes_pipeline::train_run(&config, &out, true).unwrap();
     assert_eq!(trainer.epoch(), epoch + 1);
     // learning_starts (5000) exceeds one epoch: the fresh buffer is only refilled.
     assert!(config.sac.learning_starts > config.train.steps_per_epoch);

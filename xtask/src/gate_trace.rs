@@ -20,7 +20,7 @@ pub struct GateTraceArgs {
     #[arg(long)]
     checkpoint: PathBuf,
     /// The first held-out robust-suite episode (from this seed on) that starts supine.
-    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
     #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     seconds: f64,

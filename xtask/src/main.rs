@@ -2,19 +2,17 @@
 //! always builds this in release mode.
 
 mod bench;
+mod cli;
 mod evaluate;
 mod gate_trace;
-mod gate_warm_start;
 mod pipeline;
 mod play;
 mod plot;
-mod run_config;
 mod select_states;
 mod ship;
 mod study;
 mod train;
 mod tsne;
-mod warm_start;
 
 #[cfg(test)]
 mod experts_tests;

@@ -11,7 +11,7 @@ use mes_sim::tasks::TaskConfig;
 use mes_sim::{BaselineTrot, Measurement, PlaySummary, QuadrupedConfig, QuadrupedEnv, TrotConfig, play};
 use plotters::prelude::*;
 
-use crate::run_config::{RunConfig, workspace_root};
+use mes_pipeline::{RunConfig, workspace_root};
 
 #[derive(clap::Args)]
 pub struct PlayArgs {
@@ -30,7 +30,7 @@ pub struct PlayArgs {
     trot: Option<PathBuf>,
     #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     seconds: f64,
-    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
     /// Also write `trace.csv`, `summary.json` and `gait.svg` here.
     #[arg(long)]
@@ -56,7 +56,7 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
             }
             c.env
         }
-        None => crate::run_config::EnvSpec {
+        None => mes_pipeline::EnvSpec {
             name: "quadruped".into(),
             random_inputs: 0,
             select: None,
@@ -67,7 +67,7 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
     let mut sim = spec.sim_config();
     sim.episode_s = sim.episode_s.max(seconds + 1.0);
     spec.sim = Some(sim);
-    spec.quadruped()
+    Ok(spec.quadruped()?)
 }
 
 pub fn run(args: &PlayArgs) -> Result<()> {
@@ -223,7 +223,7 @@ pub struct RecordArgs {
     /// Seconds discarded at the start while the gait settles.
     #[arg(long, default_value_t = 5.0, allow_hyphen_values = true)]
     settle: f64,
-    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
     #[arg(long, default_value = "assets/quadruped/trot_reference.csv")]
     out: PathBuf,

@@ -17,8 +17,8 @@ use mes_statesel::{
 };
 use serde::Deserialize;
 
-use crate::run_config::{EnvSpec, RunConfig};
-use crate::train::train_run;
+use mes_pipeline::train_run;
+use mes_pipeline::{EnvSpec, RunConfig};
 
 #[derive(clap::Args)]
 pub struct SelectArgs {
@@ -26,7 +26,7 @@ pub struct SelectArgs {
     #[arg(long)]
     config: PathBuf,
     /// Overrides `train.seed`.
-    #[arg(long, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Output directory (default: runs/<config name>-s<seed>).
     #[arg(long)]
@@ -52,7 +52,7 @@ struct SelectConfig {
     /// Demonstrations and behaviour cloning before each training (see
     /// `cargo xtask train`'s `[warm_start]`).
     #[serde(default)]
-    warm_start: Option<crate::warm_start::WarmStart>,
+    warm_start: Option<mes_pipeline::WarmStart>,
 }
 
 /// Trains SAC on the chosen variables and hands Algorithm 2 its V and states.
@@ -87,7 +87,7 @@ impl StateSpaceTrainer for SacTrainer {
 
 /// The env states are measured in: the run's, at the curriculum stage its
 /// last epoch trained at (`epochs` done), not the fresh env's first stage.
-fn measurement_env(config: &RunConfig, epochs: usize) -> Result<Box<dyn crate::run_config::LayoutEnv>> {
+fn measurement_env(config: &RunConfig, epochs: usize) -> Result<Box<dyn mes_pipeline::LayoutEnv>> {
     let mut env = config.make_env()?;
     env.begin_epoch(epochs.saturating_sub(1));
     Ok(env)
@@ -157,7 +157,7 @@ fn write_summary(out: &Path, outcome: &mes_statesel::SelectionOutcome) -> Result
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run_config::workspace_root;
+    use mes_pipeline::workspace_root;
 
     /// The trot config's curriculum scales randomisation from 0 (epochs
     /// 0-19) to 1 (from epoch 50); the env as constructed has the configured
@@ -166,7 +166,7 @@ mod tests {
     #[test]
     fn states_are_measured_at_the_trained_curriculum_stage() {
         let config = RunConfig::load(&workspace_root().join("configs/experts/trot.toml")).unwrap();
-        let obs_after = |env: &mut Box<dyn crate::run_config::LayoutEnv>| {
+        let obs_after = |env: &mut Box<dyn mes_pipeline::LayoutEnv>| {
             env.reset(Some(3));
             (0..5).map(|_| env.step(&[0.0; 12]).obs).last().unwrap()
         };

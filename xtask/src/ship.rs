@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use mes_sac::resolve_checkpoint;
 
-use crate::run_config::RunConfig;
+use mes_pipeline::RunConfig;
 
 #[derive(clap::Args)]
 pub struct ShipArgs {

@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 
 use crate::plot::{self, PlotArgs};
-use crate::run_config::RunConfig;
 use crate::train;
+use mes_pipeline::RunConfig;
 
 #[derive(clap::Args)]
 pub struct StudyArgs {
@@ -37,7 +37,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         .iter()
         .map(|p| {
             let name = p.file_stem().map_or("run".into(), |s| s.to_string_lossy().into_owned());
-            RunConfig::load(p).map(|c| (name, c))
+            Ok((name, RunConfig::load(p)?))
         })
         .collect::<Result<Vec<_>>>()?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;

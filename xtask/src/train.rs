@@ -3,9 +3,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use mes_sac::{Trainer, evaluate_policy, load_actor, mean_std};
+use mes_sac::{evaluate_policy, load_actor, mean_std};
 
-use crate::run_config::RunConfig;
+use mes_pipeline::{RunConfig, run_summary, train_run};
 
 #[derive(clap::Args)]
 pub struct TrainArgs {
@@ -13,7 +13,7 @@ pub struct TrainArgs {
     #[arg(long, required_unless_present_any = ["resume", "resume_from"])]
     config: Option<PathBuf>,
     /// Overrides `train.seed`.
-    #[arg(long, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: Option<u64>,
     /// Output directory (default: runs/<config name>-s<seed>).
     #[arg(long)]
@@ -86,46 +86,6 @@ pub fn train(args: &TrainArgs) -> Result<()> {
     run(config, &out, resume)
 }
 
-/// Trains (or resumes) one run into `out` and returns the trainer.
-pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer> {
-    let steps = config.train.epochs.saturating_mul(config.train.steps_per_epoch);
-    if config.sac.learning_starts >= steps {
-        eprintln!(
-            "warning: sac.learning_starts = {} covers the whole run ({} epochs x {} steps): the policy is never updated",
-            config.sac.learning_starts, config.train.epochs, config.train.steps_per_epoch
-        );
-    }
-    let toml = config.to_toml();
-    let (env, eval_env) = (config.make_env()?, config.make_env()?);
-    let mut trainer = if resume {
-        Trainer::resume(config.sac.clone(), config.train.clone(), env, eval_env, out, toml.clone())
-            .with_context(|| format!("resuming {}", out.display()))?
-    } else {
-        let t = Trainer::new(config.sac.clone(), config.train.clone(), env, eval_env, out, toml.clone())?;
-        std::fs::write(out.join("config.toml"), &toml).with_context(|| format!("writing {}", out.display()))?;
-        t
-    };
-    // Fail now, not after an epoch of training, when checkpoints cannot be written.
-    let probe = out.join("checkpoints").join(".writable");
-    std::fs::create_dir_all(out.join("checkpoints"))
-        .and_then(|()| std::fs::write(&probe, b""))
-        .and_then(|()| std::fs::remove_file(&probe))
-        .with_context(|| format!("{}: checkpoints cannot be written there", out.join("checkpoints").display()))?;
-    if let Some(ws) = &config.warm_start {
-        // A fresh run clones its actor; a resumed one whose checkpoint holds
-        // no replay buffer only refills it with demonstrations (so it is not
-        // bit-identical to an uninterrupted run).
-        if !resume || trainer.replay_len() == 0 {
-            let report = crate::warm_start::warm_start(config, ws, &mut trainer, !resume)?;
-            let name = if resume { "warm_start_refill.json" } else { "warm_start.json" };
-            let text = serde_json::to_string_pretty(&report)?;
-            std::fs::write(out.join(name), text).with_context(|| format!("writing {}", out.join(name).display()))?;
-        }
-    }
-    trainer.run()?;
-    Ok(trainer)
-}
-
 /// Trains (or resumes) one run into `out` and prints its JSON summary.
 pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
     train_run(&config, out, resume)?;
@@ -133,37 +93,15 @@ pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
     Ok(())
 }
 
-/// The one-line summary of a run directory, from its last logged epoch.
-pub fn run_summary(out: &Path) -> Result<serde_json::Value> {
-    let last = last_row(out)?;
-    Ok(serde_json::json!({
-        "out": out.display().to_string(),
-        "epochs": last.get("epoch"),
-        "env_steps": last.get("env_steps"),
-        "wall_s": last.get("wall_s"),
-        "eval_return_mean": last.get("eval_return_mean"),
-        "eval_return_std": last.get("eval_return_std"),
-    }))
-}
-
-/// The last row of `OUT/log.jsonl` (the same whether this process trained
-/// the run or found it finished).
-fn last_row(out: &Path) -> Result<serde_json::Value> {
-    let path = out.join("log.jsonl");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let line = text.lines().last().with_context(|| format!("{}: no epochs", path.display()))?;
-    serde_json::from_str(line).with_context(|| format!("parsing {}", path.display()))
-}
-
 #[derive(clap::Args)]
 pub struct EvalArgs {
     /// A run directory or one of its checkpoint directories.
     #[arg(long)]
     checkpoint: PathBuf,
-    #[arg(long, default_value_t = 10, value_parser = crate::run_config::parse_count, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 10, value_parser = crate::cli::parse_count, allow_hyphen_values = true)]
     episodes: usize,
     /// Seed of the first episode; episode i uses seed + i.
-    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
 }
 
@@ -192,7 +130,7 @@ mod tests {
 
     #[test]
     fn locomotion_configs_train_end_to_end() {
-        let root = crate::run_config::workspace_root();
+        let root = mes_pipeline::workspace_root();
         for name in ["trot", "gait_recovery"] {
             let mut config = RunConfig::load(&root.join(format!("configs/locomotion/{name}.toml"))).unwrap();
             config.train.epochs = 1;

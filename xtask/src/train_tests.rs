@@ -6,8 +6,8 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use crate::run_config::{RunConfig, workspace_root};
-use crate::train::train_run;
+use mes_pipeline::train_run;
+use mes_pipeline::{RunConfig, workspace_root};
 
 fn config() -> RunConfig {
     let mut c = RunConfig::load(&workspace_root().join("configs/pendulum.toml")).unwrap();

@@ -31,7 +31,7 @@ pub struct TsneArgs {
     /// A label for each checkpoint (default: the directory).
     #[arg(long)]
     label: Vec<String>,
-    #[arg(long, default_value_t = 0, value_parser = crate::run_config::parse_seed, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
     #[arg(long, default_value_t = 250)]
     steps: usize,

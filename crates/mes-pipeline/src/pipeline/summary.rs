@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use crate::error::{Context, Result};
 use mes_nn::{GateWorkspace, seeded_rng};
 use mes_sac::{
     ActorKind, ExpertPolicy, PolicyNet, SynthesisConfig, eval_seed, evaluate_policy, evaluate_policy_states,

@@ -49,7 +49,7 @@ fn both_stages_run_resume_and_evaluate_every_policy_on_the_stage_two_task() {
         let out = std::env::temp_dir().join(format!("mes-pipeline-{blend}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
         let config = pendulum_pipeline(blend);
-        let summary = run_pipeline(&config, &out, &small()).unwrap();
+        let summary = run_pipeline(&config, &out, small()).unwrap();
         for dir in ["experts/v", "experts/twinq", "stage2"] {
             assert!(out.join(dir).join("checkpoints/latest").exists(), "{blend}: {dir}");
         }
@@ -64,14 +64,14 @@ fn both_stages_run_resume_and_evaluate_every_policy_on_the_stage_two_task() {
         assert!((alpha - 1.0).abs() < 1e-4 && (share - 1.0).abs() < 1e-9, "{summary}");
         assert!(summary["gate_usage"]["steps"].as_u64().unwrap() >= 200, "one 200-step episode: {summary}");
         // A second call finds every stage finished and resumes to the same result.
-        let again = run_pipeline(&config, &out, &small()).unwrap();
+        let again = run_pipeline(&config, &out, small()).unwrap();
         assert_eq!(summary, again);
         // The stage-2 directory also resumes as a plain run (`cargo xtask train --resume`).
         let stage2 = RunConfig::load(&out.join("stage2/config.toml")).unwrap();
         crate::train::train_run(&stage2, &out.join("stage2"), true).unwrap();
         // Other experts under a finished stage 2 are refused, not mixed in.
         let options = Options { reuse: vec![("twinq".into(), out.join("experts/v"))], ..small() };
-        let err = format!("{:#}", run_pipeline(&config, &out, &options).unwrap_err());
+        let err = format!("{:#}", run_pipeline(&config, &out, options).unwrap_err());
         assert!(err.contains("synthesis.json") && err.contains("other experts"), "{err}");
         std::fs::remove_dir_all(&out).unwrap();
     }
@@ -85,7 +85,7 @@ fn the_diversity_term_is_logged_and_checkpointed() {
     let disc = DiscriminatorConfig { hidden: vec![16], batch_size: 32, capacity: 1000, ..Default::default() };
     config.stage2.diversity = Some(DiversitySpec { vars: vec!["theta_dot".into()], discriminator: disc });
     config.validate().unwrap();
-    run_pipeline(&config, &out, &small()).unwrap();
+    run_pipeline(&config, &out, small()).unwrap();
     let log = std::fs::read_to_string(out.join("stage2/log.csv")).unwrap();
     let header: Vec<&str> = log.lines().next().unwrap().split(',').collect();
     let col = header.iter().position(|h| h.contains("hook.diversity")).unwrap_or_else(|| panic!("{header:?}"));
@@ -128,7 +128,7 @@ fn a_shipped_expert_can_stand_in_twice() {
             c.train.progress = false;
         })),
     };
-    let summary = run_pipeline(&config, &out, &options).unwrap();
+    let summary = run_pipeline(&config, &out, options).unwrap();
     let record: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("stage2/synthesis.json")).unwrap()).unwrap();
     let cks: Vec<&str> =
@@ -147,10 +147,10 @@ fn a_finished_run_can_stand_in_for_an_expert() {
     let out = std::env::temp_dir().join(format!("mes-pipeline-reuse-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let config = pendulum_pipeline("mela");
-    run_pipeline(&config, &out, &small()).unwrap();
+    run_pipeline(&config, &out, small()).unwrap();
     let reused = out.join("reused");
     let options = Options { reuse: vec![("twinq".into(), out.join("experts/twinq"))], ..small() };
-    let summary = run_pipeline(&config, &reused, &options).unwrap();
+    let summary = run_pipeline(&config, &reused, options).unwrap();
     assert!(!reused.join("experts/twinq").exists(), "the reused expert was not trained again");
     assert!(summary["stage2_task_returns"][1]["run"].as_str().unwrap().ends_with("experts/twinq"));
     std::fs::remove_dir_all(&out).unwrap();
@@ -162,7 +162,7 @@ fn a_reused_run_of_another_task_is_refused_before_stage_one() {
     let out = std::env::temp_dir().join(format!("mes-pipeline-wrong-task-{}", std::process::id()));
     let trot = workspace_root().join("assets/experts/trot");
     let options = Options { profile: "quick".into(), reuse: vec![("gait_recovery".into(), trot)], ..small() };
-    let err = format!("{:#}", run_pipeline(&config, &out, &options).unwrap_err());
+    let err = format!("{:#}", run_pipeline(&config, &out, options).unwrap_err());
     assert!(err.contains("expert gait_recovery") && err.contains("task `trot`"), "{err}");
     assert!(!out.join("experts").exists(), "nothing trained");
     let _ = std::fs::remove_dir_all(&out);
@@ -172,14 +172,14 @@ fn a_reused_run_of_another_task_is_refused_before_stage_one() {
 fn bad_pipelines_fail_before_anything_trains_and_say_where() {
     let out = std::env::temp_dir().join(format!("mes-pipeline-bad-{}", std::process::id()));
     let config = pendulum_pipeline("mela");
-    let err = run_pipeline(&config, &out, &Options { profile: "nope".into(), ..small() }).unwrap_err();
+    let err = run_pipeline(&config, &out, Options { profile: "nope".into(), ..small() }).unwrap_err();
     assert!(format!("{err:#}").contains("profile.nope") && format!("{err:#}").contains("test"), "{err:#}");
     let options = Options { reuse: vec![("ghost".into(), out.clone())], ..small() };
-    let err = run_pipeline(&config, &out, &options).unwrap_err();
+    let err = run_pipeline(&config, &out, options).unwrap_err();
     assert!(format!("{err:#}").contains("ghost"), "{err:#}");
     let mut gate = config.clone();
     gate.stage2.gate_vars = Some(vec!["no_such_var".into()]);
-    let err = run_pipeline(&gate, &out, &small()).unwrap_err();
+    let err = run_pipeline(&gate, &out, small()).unwrap_err();
     assert!(format!("{err:#}").contains("no_such_var"), "{err:#}");
     assert!(!out.join("experts").exists(), "nothing trained before the error");
     // An expert of another depth cannot be blended by MELA: refused before stage 1.
@@ -190,7 +190,7 @@ fn bad_pipelines_fail_before_anything_trains_and_say_where() {
     let mut mixed = config.clone();
     mixed.expert[1].config = deep.clone();
     let options = Options { tweak: None, ..small() };
-    let err = format!("{:#}", run_pipeline(&mixed, &out, &options).unwrap_err());
+    let err = format!("{:#}", run_pipeline(&mixed, &out, options).unwrap_err());
     assert!(err.contains("sac.hidden") && err.contains("twinq"), "{err}");
     assert!(!out.join("experts").exists(), "nothing trained before the error");
     let mut blend = config.clone();

@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow};
+use crate::error::{Context, Result, err};
 use mes_env::{Catalogue, Env, Pendulum, RandomInputs, SelectObs};
 use mes_sac::{SacConfig, TrainConfig};
 use mes_sim::tasks::TaskConfig;
@@ -38,7 +38,7 @@ pub struct EnvSpec {
 
 /// The workspace root, against which configs' relative paths resolve.
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 impl EnvSpec {
@@ -55,9 +55,9 @@ impl EnvSpec {
 
     /// The quadruped env of this spec, before random inputs and selection.
     pub fn quadruped(&self) -> Result<QuadrupedEnv> {
-        let task = self.task.as_ref().ok_or_else(|| anyhow!("field `env.task`: the quadruped env needs a task"))?;
-        let task = task.build(&workspace_root()).map_err(|e| anyhow!("field `env.task`: {e}"))?;
-        QuadrupedEnv::new(self.sim_config(), task).map_err(|e| anyhow!("field `env.sim`: {e}"))
+        let task = self.task.as_ref().ok_or_else(|| err!("field `env.task`: the quadruped env needs a task"))?;
+        let task = task.build(&workspace_root()).map_err(|e| err!("field `env.task`: {e}"))?;
+        QuadrupedEnv::new(self.sim_config(), task).map_err(|e| err!("field `env.sim`: {e}"))
     }
 }
 
@@ -89,20 +89,17 @@ impl RunConfig {
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let config: RunConfig = toml::from_str(text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-        config.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let config: RunConfig = toml::from_str(text).map_err(|e| err!("{}: {e}", path.display()))?;
+        config.validate().map_err(|e| err!("{}: {e}", path.display()))?;
         Ok(config)
     }
 
     pub fn validate(&self) -> Result<()> {
         if !ENVS.contains(&self.env.name.as_str()) {
-            return Err(anyhow!("field `env.name` = {:?}: unknown env; known: {}", self.env.name, ENVS.join(", ")));
+            return Err(err!("field `env.name` = {:?}: unknown env; known: {}", self.env.name, ENVS.join(", ")));
         }
         if self.env.name != "quadruped" && (self.env.sim.is_some() || self.env.task.is_some()) {
-            return Err(anyhow!(
-                "fields `env.sim` and `env.task` belong to the quadruped env, not {:?}",
-                self.env.name
-            ));
+            return Err(err!("fields `env.sim` and `env.task` belong to the quadruped env, not {:?}", self.env.name));
         }
         self.sac.validate()?;
         self.train.validate()?;
@@ -110,8 +107,7 @@ impl RunConfig {
             ws.validate(self)?;
         }
         // Building the env checks the selected names against its layout.
-        self.make_env()
-            .map_err(|e| if self.env.name == "quadruped" { e } else { anyhow!("field `env.select`: {e}") })?;
+        self.make_env().map_err(|e| if self.env.name == "quadruped" { e } else { err!("field `env.select`: {e}") })?;
         Ok(())
     }
 
@@ -125,27 +121,15 @@ impl RunConfig {
         let base: Box<dyn LayoutEnv> = match self.env.name.as_str() {
             "pendulum" => Box::new(Pendulum::v1()),
             "quadruped" => Box::new(self.env.quadruped()?),
-            other => return Err(anyhow!("unknown env {other:?}")),
+            other => return Err(err!("unknown env {other:?}")),
         };
         let env: Box<dyn LayoutEnv> =
             if self.env.random_inputs > 0 { Box::new(RandomInputs::new(base, self.env.random_inputs)?) } else { base };
         Ok(match &self.env.select {
-            Some(vars) => Box::new(SelectObs::new(env, vars).map_err(|e| anyhow!("field `env.select`: {e}"))?),
+            Some(vars) => Box::new(SelectObs::new(env, vars).map_err(|e| err!("field `env.select`: {e}"))?),
             None => env,
         })
     }
-}
-
-/// A count on the command line (`--episodes`): a whole number >= 0, with
-/// a message that says so.
-pub fn parse_count(s: &str) -> Result<usize, String> {
-    s.trim().parse().map_err(|_| format!("`{s}` is not a count: give a whole number of at least 0"))
-}
-
-/// `--seed` of every command: a whole number in `0..=u64::MAX`, with a
-/// message that says so (clap alone reads `-1` as an unknown flag).
-pub fn parse_seed(s: &str) -> Result<u64, String> {
-    s.trim().parse().map_err(|_| format!("`{s}` is not a seed: seeds are whole numbers from 0 to {}", u64::MAX))
 }
 
 #[cfg(test)]
@@ -180,7 +164,7 @@ mod tests {
 
     #[test]
     fn shipped_configs_parse() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+        let dir = workspace_root().join("configs");
         for name in [
             "pendulum.toml",
             "pendulum-twinq.toml",
@@ -192,6 +176,8 @@ mod tests {
             "locomotion/robust.toml",
             "experts/trot.toml",
             "experts/gait_recovery.toml",
+            "locomotion/robust_mes.toml",
+            "locomotion/robust_mes_compare.toml",
         ] {
             let config = RunConfig::load(&dir.join(name)).unwrap();
             let back = RunConfig::parse(&config.to_toml(), Path::new(name)).unwrap();

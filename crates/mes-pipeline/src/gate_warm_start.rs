@@ -10,7 +10,7 @@
 //! behaviour first), and the gate is fitted to the switch's choices in the
 //! states it visited.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 use mes_env::Env;
 use mes_nn::{MlpWorkspace, seeded_rng};
 use mes_sac::{ExpertPolicy, GateFitConfig, PolicyNet, Trainer, fit_gate};

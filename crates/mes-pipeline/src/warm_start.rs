@@ -9,7 +9,7 @@
 //! those states. The executed transitions go into the replay buffer, so the
 //! critics see the demonstrations' rewards from the first update.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{Context, Result, bail};
 use mes_env::{Env, RandomInputs, SelectObs};
 use mes_nn::seeded_rng;
 use mes_sac::{CloneConfig, Trainer};

@@ -1,0 +1,43 @@
+//! The two-stage MES pipeline (section 4.1) as a library.
+//!
+//! - [`RunConfig`]: a run's TOML file (`[env]`, `[sac]`, `[train]`,
+//!   `[warm_start]`) and the env registry it builds from (`pendulum`,
+//!   `quadruped` with its task).
+//! - [`train_run`]: one training run, fresh or resumed, with its warm start.
+//! - [`Pipeline`]: a [`PipelineConfig`] (`[[expert]]`, `[stage2]`,
+//!   `[profile.*]`) run into a directory: `run_stage1` trains or reuses the
+//!   experts, `run_stage2` synthesises them under a behaviour network (MELA
+//!   or MoE; optional gate warm start and diversity term) and trains it,
+//!   `evaluate` scores every policy on the stage-2 task.
+//!
+//! ```no_run
+//! use std::path::Path;
+//! use mes_pipeline::{Options, Pipeline, PipelineConfig, workspace_root};
+//!
+//! let config = PipelineConfig::load(&workspace_root().join("configs/pipeline/robust_mela.toml"))?;
+//! let options = Options { profile: "quick".into(), seed: None, reuse: Vec::new(), tweak: None };
+//! let pipeline = Pipeline::from_config(config, Path::new("runs/mes"), options)?;
+//! let experts = pipeline.run_stage1()?;
+//! let stage2 = pipeline.run_stage2(&experts)?;
+//! println!("{}", pipeline.evaluate(&experts, &stage2)?);
+//! # Ok::<(), mes_pipeline::PipelineError>(())
+//! ```
+//!
+//! Relative paths in configs resolve against [`workspace_root`], this
+//! repository's root.
+
+mod error;
+mod gate_warm_start;
+mod pipeline;
+mod run_config;
+mod train;
+mod warm_start;
+
+pub use error::{Context, PipelineError, Result};
+pub use gate_warm_start::{GateWarmStart, GateWarmStartReport, gate_warm_start};
+pub use pipeline::{
+    DiversitySpec, ExpertSpec, Options, Pipeline, PipelineConfig, Profile, Stage2Spec, Tweak, run_pipeline,
+};
+pub use run_config::{ENVS, EnvSpec, LayoutEnv, RunConfig, workspace_root};
+pub use train::{run_summary, train_run};
+pub use warm_start::{CONTROLLERS, WarmStart, WarmStartReport, warm_start};
