@@ -66,6 +66,10 @@ pub struct Stage2Spec {
     /// The diversity term of section 4.3 (eqs. 19-20); off when absent.
     #[serde(default)]
     pub diversity: Option<DiversitySpec>,
+    /// Start stage 2's critics from this expert's (by name), grown to the
+    /// stage-2 input with zero weights (eq. 16), instead of fresh ones.
+    #[serde(default)]
+    pub critics_from: Option<String>,
 }
 
 /// `[stage2.diversity]`: the discriminator state `s^D` and `q_phi`'s settings.
@@ -114,6 +118,11 @@ impl PipelineConfig {
         }
         if let Some(g) = &self.stage2.gate_warm_start {
             g.validate(&self.expert.iter().map(|e| e.name.as_str()).collect::<Vec<_>>())?;
+        }
+        if let Some(name) = &self.stage2.critics_from
+            && !self.expert.iter().any(|e| &e.name == name)
+        {
+            bail!("field `stage2.critics_from` = {name:?}: no such expert");
         }
         if let Some(d) = &self.stage2.diversity {
             d.discriminator.validate().map_err(|e| err!("field `stage2.{e}`"))?;
@@ -427,6 +436,12 @@ fn stage2(p: &Pipeline, expert_dirs: &[PathBuf]) -> Result<PathBuf> {
             Discriminator::new(d.discriminator.clone(), columns.len(), experts.len(), stage2.train.seed ^ 0x4449_5645)?;
         trainer.set_reward_hook(Box::new(DiversityHook::new(disc, columns)?));
     }
+    if let (Some(name), false) = (&config.stage2.critics_from, resume) {
+        let i = config.expert.iter().position(|e| &e.name == name).context("critics_from: no such expert")?;
+        let (q1, q2, v) = expert_critics(&expert_dirs[i], &experts[i].inputs, stage2, layout.dim())
+            .with_context(|| format!("field `stage2.critics_from` = {name:?}"))?;
+        trainer.sac_mut().init_critics(q1, q2, v)?;
+    }
     let mut actor = actor;
     if resume {
         trainer.set_actor(actor)?;
@@ -500,6 +515,41 @@ fn check_expert(
     }
     let names: Vec<&str> = env.layout().names().collect();
     Ok(stage2_layout.columns(&names)?)
+}
+
+/// An expert's critics grown to the stage-2 input (eq. 16): Q reads the
+/// stage-2 observation and the action (columns `obs_dim..obs_dim + act`),
+/// V the observation; the new input weights are zero, so each computes what
+/// it did on the expert's own columns. V only for the V-network variant.
+fn expert_critics(
+    dir: &Path,
+    inputs: &[usize],
+    stage2: &RunConfig,
+    obs_dim: usize,
+) -> Result<(mes_nn::Mlp, mes_nn::Mlp, Option<mes_nn::Mlp>)> {
+    use mes_nn::{AugmentSpec, Mlp};
+    let ck = resolve_checkpoint(dir)?;
+    let load = |name: &str| -> Result<Mlp> {
+        let path = ck.join(name);
+        mes_nn::load::<Mlp>(&path).with_context(|| format!("reading {}", path.display()))
+    };
+    let grow = |net: &Mlp, old: Vec<usize>, width: usize| -> Result<Mlp> {
+        let mut sizes = vec![width];
+        sizes.extend(&stage2.sac.hidden);
+        sizes.push(1);
+        Ok(net.augment(&AugmentSpec { sizes, old_inputs: old, new_inputs: (0..width).collect() })?)
+    };
+    let (q1, q2) = (load("q1.safetensors")?, load("q2.safetensors")?);
+    let act = q1.config().sizes[0]
+        .checked_sub(inputs.len())
+        .context("the expert's Q reads fewer values than its observation")?;
+    let q_inputs: Vec<usize> = inputs.iter().copied().chain(obs_dim..obs_dim + act).collect();
+    let (q1, q2) = (grow(&q1, q_inputs.clone(), obs_dim + act)?, grow(&q2, q_inputs, obs_dim + act)?);
+    let v = match (stage2.sac.variant, ck.join("v.safetensors").exists()) {
+        (mes_sac::Variant::ValueNet, true) => Some(grow(&load("v.safetensors")?, inputs.to_vec(), obs_dim)?),
+        _ => None,
+    };
+    Ok((q1, q2, v))
 }
 
 /// What a stage-2 run was synthesised from (`stage2/synthesis.json`).

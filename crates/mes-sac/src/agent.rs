@@ -177,6 +177,47 @@ impl Sac {
     }
 
     /// The V network of the paper's variant (`None` for twin-Q).
+    /// Replaces the twin critics (and, in the V-network variant, V when
+    /// given) before the first update, e.g. with an expert's grown to the
+    /// stage-2 input (eq. 16); targets become copies and the critics'
+    /// optimisers start afresh. Shapes must be the agent's own.
+    pub fn init_critics(&mut self, q1: Mlp, q2: Mlp, v: Option<Mlp>) -> Result<(), SacError> {
+        let bad = |what: &str, got: &Mlp, want: &Mlp| SacError::Config {
+            field: "stage2.critics_from".into(),
+            value: format!("{:?}", got.config().sizes),
+            reason: format!("the {what} must have the agent's sizes {:?}", want.config().sizes),
+        };
+        if self.updates > 0 {
+            return Err(SacError::Config {
+                field: "stage2.critics_from".into(),
+                value: String::new(),
+                reason: format!("critics can only be replaced before training ({} updates done)", self.updates),
+            });
+        }
+        for (what, got, want) in [("first Q", &q1, &self.q1), ("second Q", &q2, &self.q2)] {
+            if got.config() != want.config() {
+                return Err(bad(what, got, want));
+            }
+        }
+        if let (Some(v), Some((own, _))) = (&v, &self.v)
+            && v.config() != own.config()
+        {
+            return Err(bad("V", v, own));
+        }
+        let adam = self.q_opt.config().clone();
+        let q_params: Vec<&Tensor> = q1.params().into_iter().chain(q2.params()).collect();
+        self.q_opt = Adam::new(adam.clone(), &q_params)?;
+        if let Some(targets) = &mut self.q_targets {
+            *targets = (q1.clone(), q2.clone());
+        }
+        (self.q1, self.q2) = (q1, q2);
+        if let (Some(v), Some(own)) = (v, &mut self.v) {
+            self.v_opt = Some(Adam::new(adam, &v.params())?);
+            *own = (v.clone(), v);
+        }
+        Ok(())
+    }
+
     pub fn value_net(&self) -> Option<&Mlp> {
         self.v.as_ref().map(|(v, _)| v)
     }

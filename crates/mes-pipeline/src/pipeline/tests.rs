@@ -199,3 +199,38 @@ fn bad_pipelines_fail_before_anything_trains_and_say_where() {
     assert!(err.to_string().contains("stage2.blend") && err.to_string().contains("average"), "{err}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `stage2.critics_from`: before any update stage 2's critics are the
+/// expert's (here on the same columns, so the same weights), and an unknown
+/// expert is refused up front.
+#[test]
+fn stage_two_critics_can_start_from_an_experts() {
+    let out = std::env::temp_dir().join(format!("mes-pipeline-critics-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut config = pendulum_pipeline("mela");
+    config.stage2.critics_from = Some("v".into());
+    // Experts train 2 epochs (updates from step 100); stage 2 one epoch
+    // with no update, so its critics are exactly what it started from.
+    config.profile.get_mut("test").unwrap().expert_epochs = 2;
+    config.validate().unwrap();
+    let mut options = small();
+    options.tweak = Some(Box::new(|c: &mut RunConfig| {
+        c.sac.hidden = vec![32, 32];
+        c.sac.batch_size = 64;
+        c.sac.learning_starts = if c.train.epochs == 1 { 1000 } else { 100 };
+        c.train.threads = 1;
+        c.train.progress = false;
+    }));
+    run_pipeline(&config, &out, options).unwrap();
+    let ck = |dir: &str| mes_sac::resolve_checkpoint(&out.join(dir)).unwrap();
+    let expert: mes_nn::Mlp = mes_nn::load(&ck("experts/v").join("q1.safetensors")).unwrap();
+    let stage2: mes_nn::Mlp = mes_nn::load(&ck("stage2").join("q1.safetensors")).unwrap();
+    assert!(stage2 == expert, "stage 2's first Q is the trained expert's");
+    let fresh: mes_nn::Mlp = mes_nn::load(&ck("experts/twinq").join("q1.safetensors")).unwrap();
+    assert!(stage2 != fresh, "and not another run's");
+    let mut bad = pendulum_pipeline("mela");
+    bad.stage2.critics_from = Some("ghost".into());
+    let err = bad.validate().unwrap_err().to_string();
+    assert!(err.contains("critics_from") && err.contains("ghost"), "{err}");
+    std::fs::remove_dir_all(&out).unwrap();
+}
