@@ -88,3 +88,67 @@ fn a_run_killed_between_log_and_checkpoint_resumes_to_the_same_logs() {
     assert_eq!(jsonl.lines().count(), 4, "each epoch once in log.jsonl: {jsonl}");
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// Issue 16, item 6: a network too large for memory is refused by
+/// validation, naming the field, before anything is allocated.
+#[test]
+fn a_network_that_cannot_fit_is_refused_up_front() {
+    let mut c = config();
+    c.sac.hidden = vec![1_000_000, 1_000_000];
+    let err = format!("{:#}", c.validate().unwrap_err());
+    assert!(err.contains("sac.hidden") && err.contains("1000000"), "{err}");
+    let mut c = config();
+    c.sac.buffer_size = 60_000_000;
+    assert!(format!("{:#}", c.validate().unwrap_err()).contains("sac.buffer_size"));
+}
+
+/// Item 8: a run whose checkpoints cannot be written fails before its
+/// first epoch (a file where `checkpoints/` should be; as root, a
+/// read-only directory restricts nothing), and writes no log row.
+#[test]
+fn unwritable_checkpoints_fail_before_any_epoch() {
+    let dir = std::env::temp_dir().join(format!("mes-unwritable-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("checkpoints"), "not a directory").unwrap();
+    let err = format!("{:#}", train_run(&config(), &dir, false).unwrap_err());
+    assert!(err.contains("checkpoints cannot be written"), "{err}");
+    assert!(!dir.join("log.csv").exists(), "no epoch ran");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 9: `--threads 100000` and `play --seconds nan` are refused with the
+/// field or flag and the value; `learning_starts` beyond the run trains
+/// (a warm-up-only run is legitimate) but makes no update.
+#[test]
+fn out_of_range_counts_are_refused_and_a_warm_up_only_run_makes_no_update() {
+    let mut c = config();
+    c.train.threads = 100_000;
+    let err = format!("{:#}", c.validate().unwrap_err());
+    assert!(err.contains("train.threads") && err.contains("100000"), "{err}");
+    use clap::Parser;
+    let crate::Command::Play(args) =
+        crate::Cli::try_parse_from(["xtask", "play", "--controller", "baseline-trot", "--seconds", "nan"])
+            .unwrap()
+            .command
+    else {
+        panic!("play")
+    };
+    let err = crate::play::run(&args).unwrap_err().to_string();
+    assert!(err.contains("--seconds NaN"), "{err}");
+    let crate::Command::Eval(args) =
+        crate::Cli::try_parse_from(["xtask", "eval", "--checkpoint", "x", "--episodes", "0"]).unwrap().command
+    else {
+        panic!("eval")
+    };
+    let err = crate::train::eval(&args).unwrap_err().to_string();
+    assert!(err.contains("--episodes 0"), "{err}");
+    let dir = std::env::temp_dir().join(format!("mes-warmup-only-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut c = config();
+    c.train.epochs = 1;
+    c.sac.learning_starts = 100_000;
+    let trainer = train_run(&c, &dir, false).unwrap();
+    assert_eq!(trainer.sac().updates(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
