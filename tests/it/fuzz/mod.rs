@@ -6,5 +6,6 @@
 
 mod mutate;
 mod nn;
+mod pipeline;
 mod reward;
 mod sim;
