@@ -51,6 +51,19 @@ pub struct Sac {
     side: [TensorPool; 2],
     ws: PolicyWorkspace,
     raw: Vec<f32>,
+    /// The experts' weights when a MELA or MoE actor was set: what
+    /// `expert_anchor` pulls them back to.
+    expert_anchor: Vec<Tensor>,
+}
+
+/// How many of a MELA or MoE actor's parameter tensors are the gate's
+/// (they come first); `None` for an MLP.
+fn gate_param_count(actor: &PolicyNet) -> Option<usize> {
+    match actor {
+        PolicyNet::Mela(n) => Some(n.gate().params().len()),
+        PolicyNet::Moe(n) => Some(n.gate().params().len()),
+        PolicyNet::Mlp(_) => None,
+    }
 }
 
 fn mlp_config(config: &SacConfig, input: usize, output: usize) -> MlpConfig {
@@ -117,6 +130,7 @@ impl Sac {
             side: [TensorPool::new(), TensorPool::new()],
             ws,
             raw,
+            expert_anchor: Vec::new(),
         })
     }
 
@@ -168,6 +182,8 @@ impl Sac {
         let adam = self.actor_opt.config().clone();
         self.actor_opt = Adam::new(adam, &actor.params())?;
         self.ws = PolicyWorkspace::new(&actor);
+        let gate = gate_param_count(&actor);
+        self.expert_anchor = gate.map_or_else(Vec::new, |n| actor.params().into_iter().skip(n).cloned().collect());
         self.actor = actor;
         Ok(())
     }
@@ -273,14 +289,24 @@ impl Sac {
 
     /// With `freeze_experts`, zeroes the gradients of a MELA or MoE actor's
     /// experts (Adam then leaves them exactly as they are: its moments stay 0).
-    fn mask_frozen_experts(&self, grads: &mut [Tensor]) {
-        let gate = match (&self.actor, self.config.freeze_experts) {
-            (PolicyNet::Mela(n), true) => n.gate().params().len(),
-            (PolicyNet::Moe(n), true) => n.gate().params().len(),
-            _ => return,
-        };
-        for g in grads.iter_mut().skip(gate) {
-            g.data_mut().fill(0.0);
+    /// With `expert_anchor` > 0, adds the gradient of
+    /// `expert_anchor * ||theta_e - theta_e0||^2` over the experts' weights.
+    fn expert_gradients(&self, grads: &mut [Tensor]) {
+        let Some(gate) = gate_param_count(&self.actor) else { return };
+        if self.config.freeze_experts {
+            for g in grads.iter_mut().skip(gate) {
+                g.data_mut().fill(0.0);
+            }
+            return;
+        }
+        let w = self.config.expert_anchor as f32;
+        if w > 0.0 && self.expert_anchor.len() + gate == grads.len() {
+            let params = self.actor.params();
+            for ((g, p), a) in grads.iter_mut().skip(gate).zip(params.iter().skip(gate)).zip(&self.expert_anchor) {
+                for ((gi, &pi), &ai) in g.data_mut().iter_mut().zip(p.data()).zip(a.data()) {
+                    *gi += 2.0 * w * (pi - ai);
+                }
+            }
         }
     }
 
@@ -338,7 +364,7 @@ impl Sac {
             let (mut out, v_loss) = policy?;
             stats.pi_loss = out.record(&mut stats);
             if !frozen {
-                self.mask_frozen_experts(&mut out.grads);
+                self.expert_gradients(&mut out.grads);
                 self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
             }
             let grads = std::mem::take(&mut out.grads);
@@ -382,7 +408,7 @@ impl Sac {
             };
             stats.pi_loss = out.record(&mut stats);
             if !frozen {
-                self.mask_frozen_experts(&mut out.grads);
+                self.expert_gradients(&mut out.grads);
                 self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
             }
             give_back(&mut self.pool, out.grads);

@@ -98,6 +98,10 @@ pub struct SacConfig {
     /// together): only the behaviour network learns; the experts keep
     /// their stage-1 weights. No effect on an MLP actor.
     pub freeze_experts: bool,
+    /// MES stage 2 beyond the paper: a pull of the experts' weights back
+    /// to their stage-1 values, `expert_anchor ||theta_e - theta_e0||^2` in
+    /// the actor loss (a trust region in weight space); 0 (default) off.
+    pub expert_anchor: f64,
 }
 
 /// The actions that fill the replay buffer before learning starts.
@@ -136,6 +140,7 @@ impl Default for SacConfig {
             warmup_actions: WarmupActions::Uniform,
             bc_weight: 0.0,
             freeze_experts: false,
+            expert_anchor: 0.0,
         }
     }
 }
@@ -197,6 +202,9 @@ impl SacConfig {
         }
         if !(self.bc_weight.is_finite() && self.bc_weight >= 0.0) {
             return Err(config_error("sac.bc_weight", self.bc_weight, "must be finite and >= 0"));
+        }
+        if !(self.expert_anchor.is_finite() && self.expert_anchor >= 0.0) {
+            return Err(config_error("sac.expert_anchor", self.expert_anchor, "must be finite and >= 0"));
         }
         if let Some(lr) = self.actor_lr
             && !(lr > 0.0 && lr.is_finite())

@@ -244,6 +244,54 @@ pub(crate) mod tests {
         }
     }
 
+    /// `sac.expert_anchor`: the same updates move the experts less from
+    /// their stage-1 weights with the pull than without.
+    #[test]
+    fn anchored_experts_stay_closer_to_their_stage_one_weights() {
+        use crate::{Batch, Sac, SacConfig};
+        let drift = |anchor: f64| {
+            let experts = vec![expert("a", vec![0, 1, 2], 6, 1), expert("b", vec![3, 4, 5, 6], 6, 2)];
+            let mela = synthesise(experts, &config(ActorKind::Mela { experts: 2 }), &mut seeded_rng(2)).unwrap();
+            let sac_config = SacConfig {
+                actor: ActorKind::Mela { experts: 2 },
+                hidden: vec![8],
+                batch_size: 4,
+                expert_anchor: anchor,
+                ..SacConfig::default()
+            };
+            let mut sac = Sac::new(sac_config, 7, 2, &mut seeded_rng(0)).unwrap();
+            sac.set_actor(mela.clone()).unwrap();
+            let mut rng = seeded_rng(1);
+            for _ in 0..20 {
+                let batch = Batch {
+                    obs: uniform(4, 7, -1.0, 1.0, &mut rng),
+                    act: uniform(4, 2, -1.0, 1.0, &mut rng),
+                    reward: uniform(4, 1, -1.0, 1.0, &mut rng),
+                    next_obs: uniform(4, 7, -1.0, 1.0, &mut rng),
+                    done: mes_nn::Tensor::zeros(4, 1),
+                    joint_pos: mes_nn::Tensor::zeros(4, 0),
+                };
+                sac.update(&batch, &mut rng).unwrap();
+            }
+            let (PolicyNet::Mela(after), PolicyNet::Mela(before)) = (sac.actor(), &mela) else { panic!("MELA") };
+            after
+                .experts()
+                .iter()
+                .zip(before.experts())
+                .map(|(a, b)| {
+                    use mes_nn::Module;
+                    a.params()
+                        .iter()
+                        .zip(b.params())
+                        .map(|(x, y)| x.data().iter().zip(y.data()).map(|(p, q)| f64::from(p - q).powi(2)).sum::<f64>())
+                        .sum::<f64>()
+                })
+                .sum::<f64>()
+        };
+        let (free, anchored) = (drift(0.0), drift(1000.0));
+        assert!(free > 0.0 && anchored < 0.5 * free, "free {free}, anchored {anchored}");
+    }
+
     #[test]
     fn mismatched_experts_and_configs_are_errors_that_say_what() {
         let two = || vec![expert("a", vec![0], 5, 1), expert("b", vec![1], 5, 2)];
