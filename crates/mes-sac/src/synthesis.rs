@@ -185,7 +185,7 @@ pub(crate) mod tests {
 
     #[test]
     fn an_agent_takes_a_synthesised_actor_only_of_its_kind_and_before_training() {
-        use crate::{Batch, Sac, SacConfig};
+        use crate::{Sac, SacConfig};
         let e = expert("a", vec![0, 1, 2, 3, 4, 5, 6], 6, 1);
         let mela = synthesise(vec![e], &config(ActorKind::Mela { experts: 1 }), &mut seeded_rng(2)).unwrap();
         let sac_config = |actor| SacConfig { actor, hidden: vec![8], batch_size: 4, ..SacConfig::default() };
@@ -196,14 +196,7 @@ pub(crate) mod tests {
         sac.set_actor(mela.clone()).unwrap();
         assert_eq!(sac.actor(), &mela);
         let mut rng = seeded_rng(1);
-        let batch = Batch {
-            obs: uniform(4, 7, -1.0, 1.0, &mut rng),
-            act: uniform(4, 2, -1.0, 1.0, &mut rng),
-            reward: uniform(4, 1, -1.0, 1.0, &mut rng),
-            next_obs: uniform(4, 7, -1.0, 1.0, &mut rng),
-            done: mes_nn::Tensor::zeros(4, 1),
-            joint_pos: mes_nn::Tensor::zeros(4, 0),
-        };
+        let batch = random_batch(&mut rng);
         sac.update(&batch, &mut rng).unwrap();
         let err = sac.set_actor(mela).unwrap_err().to_string();
         assert!(err.contains("before training"), "{err}");
@@ -212,33 +205,11 @@ pub(crate) mod tests {
     /// `sac.freeze_experts`: updates move the gate only, in both variants.
     #[test]
     fn frozen_experts_keep_their_weights_while_the_gate_learns() {
-        use crate::{Batch, Sac, SacConfig, Variant};
+        use crate::{SacConfig, Variant};
         for variant in [Variant::ValueNet, Variant::TwinQ] {
-            let experts = vec![expert("a", vec![0, 1, 2], 6, 1), expert("b", vec![3, 4, 5, 6], 6, 2)];
-            let mela = synthesise(experts, &config(ActorKind::Mela { experts: 2 }), &mut seeded_rng(2)).unwrap();
-            let sac_config = SacConfig {
-                actor: ActorKind::Mela { experts: 2 },
-                variant,
-                hidden: vec![8],
-                batch_size: 4,
-                freeze_experts: true,
-                ..SacConfig::default()
-            };
-            let mut sac = Sac::new(sac_config, 7, 2, &mut seeded_rng(0)).unwrap();
-            sac.set_actor(mela.clone()).unwrap();
-            let mut rng = seeded_rng(1);
-            for _ in 0..3 {
-                let batch = Batch {
-                    obs: uniform(4, 7, -1.0, 1.0, &mut rng),
-                    act: uniform(4, 2, -1.0, 1.0, &mut rng),
-                    reward: uniform(4, 1, -1.0, 1.0, &mut rng),
-                    next_obs: uniform(4, 7, -1.0, 1.0, &mut rng),
-                    done: mes_nn::Tensor::zeros(4, 1),
-                    joint_pos: mes_nn::Tensor::zeros(4, 0),
-                };
-                sac.update(&batch, &mut rng).unwrap();
-            }
-            let (PolicyNet::Mela(after), PolicyNet::Mela(before)) = (sac.actor(), &mela) else { panic!("MELA") };
+            let (before, after) =
+                mela_after_updates(SacConfig { variant, freeze_experts: true, ..SacConfig::default() }, 3);
+            let (PolicyNet::Mela(after), PolicyNet::Mela(before)) = (&after, &before) else { panic!("MELA") };
             assert_eq!(after.experts(), before.experts(), "{variant:?}: experts frozen");
             assert_ne!(after.gate(), before.gate(), "{variant:?}: the gate learns");
         }
@@ -248,48 +219,45 @@ pub(crate) mod tests {
     /// their stage-1 weights with the pull than without.
     #[test]
     fn anchored_experts_stay_closer_to_their_stage_one_weights() {
-        use crate::{Batch, Sac, SacConfig};
-        let drift = |anchor: f64| {
-            let experts = vec![expert("a", vec![0, 1, 2], 6, 1), expert("b", vec![3, 4, 5, 6], 6, 2)];
-            let mela = synthesise(experts, &config(ActorKind::Mela { experts: 2 }), &mut seeded_rng(2)).unwrap();
-            let sac_config = SacConfig {
-                actor: ActorKind::Mela { experts: 2 },
-                hidden: vec![8],
-                batch_size: 4,
-                expert_anchor: anchor,
-                ..SacConfig::default()
+        use mes_nn::Module;
+        let drift = |expert_anchor: f64| {
+            let (before, after) = mela_after_updates(crate::SacConfig { expert_anchor, ..Default::default() }, 20);
+            let (PolicyNet::Mela(after), PolicyNet::Mela(before)) = (&after, &before) else { panic!("MELA") };
+            let params = |n: &MelaNet| {
+                n.experts().iter().flat_map(|e| e.params()).flat_map(|t| t.data().to_vec()).collect::<Vec<_>>()
             };
-            let mut sac = Sac::new(sac_config, 7, 2, &mut seeded_rng(0)).unwrap();
-            sac.set_actor(mela.clone()).unwrap();
-            let mut rng = seeded_rng(1);
-            for _ in 0..20 {
-                let batch = Batch {
-                    obs: uniform(4, 7, -1.0, 1.0, &mut rng),
-                    act: uniform(4, 2, -1.0, 1.0, &mut rng),
-                    reward: uniform(4, 1, -1.0, 1.0, &mut rng),
-                    next_obs: uniform(4, 7, -1.0, 1.0, &mut rng),
-                    done: mes_nn::Tensor::zeros(4, 1),
-                    joint_pos: mes_nn::Tensor::zeros(4, 0),
-                };
-                sac.update(&batch, &mut rng).unwrap();
-            }
-            let (PolicyNet::Mela(after), PolicyNet::Mela(before)) = (sac.actor(), &mela) else { panic!("MELA") };
-            after
-                .experts()
-                .iter()
-                .zip(before.experts())
-                .map(|(a, b)| {
-                    use mes_nn::Module;
-                    a.params()
-                        .iter()
-                        .zip(b.params())
-                        .map(|(x, y)| x.data().iter().zip(y.data()).map(|(p, q)| f64::from(p - q).powi(2)).sum::<f64>())
-                        .sum::<f64>()
-                })
-                .sum::<f64>()
+            params(after).iter().zip(params(before)).map(|(p, q)| f64::from(p - q).powi(2)).sum::<f64>()
         };
         let (free, anchored) = (drift(0.0), drift(1000.0));
         assert!(free > 0.0 && anchored < 0.5 * free, "free {free}, anchored {anchored}");
+    }
+
+    /// A MELA actor of two small experts before and after `updates` SAC
+    /// updates on random batches under `sac` (its actor kind and sizes set here).
+    fn mela_after_updates(sac: crate::SacConfig, updates: usize) -> (PolicyNet, PolicyNet) {
+        let experts = vec![expert("a", vec![0, 1, 2], 6, 1), expert("b", vec![3, 4, 5, 6], 6, 2)];
+        let mela = synthesise(experts, &config(ActorKind::Mela { experts: 2 }), &mut seeded_rng(2)).unwrap();
+        let sac_config =
+            crate::SacConfig { actor: ActorKind::Mela { experts: 2 }, hidden: vec![8], batch_size: 4, ..sac };
+        let mut agent = crate::Sac::new(sac_config, 7, 2, &mut seeded_rng(0)).unwrap();
+        agent.set_actor(mela.clone()).unwrap();
+        let mut rng = seeded_rng(1);
+        for _ in 0..updates {
+            agent.update(&random_batch(&mut rng), &mut rng).unwrap();
+        }
+        (mela, agent.actor().clone())
+    }
+
+    /// A batch of 4 random transitions of the 7-wide observation, 2 actions.
+    fn random_batch(rng: &mut mes_nn::Rng) -> crate::Batch {
+        crate::Batch {
+            obs: uniform(4, 7, -1.0, 1.0, rng),
+            act: uniform(4, 2, -1.0, 1.0, rng),
+            reward: uniform(4, 1, -1.0, 1.0, rng),
+            next_obs: uniform(4, 7, -1.0, 1.0, rng),
+            done: mes_nn::Tensor::zeros(4, 1),
+            joint_pos: mes_nn::Tensor::zeros(4, 0),
+        }
     }
 
     #[test]

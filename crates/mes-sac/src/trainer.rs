@@ -271,18 +271,19 @@ impl Trainer {
             let st = self.env.step(&env_action);
             let mut reward = st.reward;
             self.record_terms(&st.info.reward_terms, &mut term_sums);
-            let hooked = match &mut self.hook {
-                Some(h) if check_obs(&st.obs, obs_dim).is_ok() => {
-                    Some((h.reward(&obs, &action, &st.obs, &self.sac.actor), format!("hook.{}", h.name())))
-                }
-                _ => None,
-            };
-            if let Some((r, name)) = hooked {
-                let r = r.map_err(|e| self.with_epoch(e))?;
+            if let Some(h) = &mut self.hook
+                && check_obs(&st.obs, obs_dim).is_ok()
+            {
+                let r = match h.reward(&obs, &action, &st.obs, &self.sac.actor) {
+                    Ok(r) => r,
+                    Err(e) => return Err(with_epoch(e, self.progress.epoch, self.sac.updates)),
+                };
                 reward += r;
-                let i = self.progress.term_names.iter().position(|n| *n == name).unwrap_or_else(|| {
-                    self.progress.term_names.push(name);
-                    self.progress.term_names.len() - 1
+                // The column `hook.<name>`, added on the first step (no allocation after).
+                let names = &mut self.progress.term_names;
+                let i = names.iter().position(|n| n.strip_prefix("hook.") == Some(h.name())).unwrap_or_else(|| {
+                    names.push(format!("hook.{}", h.name()));
+                    names.len() - 1
                 });
                 if term_sums.len() <= i {
                     term_sums.resize(i + 1, 0.0);
@@ -380,18 +381,7 @@ impl Trainer {
     }
 
     fn with_epoch(&self, e: SacError) -> SacError {
-        match e {
-            SacError::NonFinite { what, update, value, .. } => {
-                SacError::NonFinite { what, epoch: self.progress.epoch + 1, update, value }
-            }
-            SacError::Nn(mes_nn::NnError::NonFinite { name }) => SacError::NonFinite {
-                what: format!("gradient ({name})"),
-                epoch: self.progress.epoch + 1,
-                update: self.sac.updates,
-                value: "NaN or inf".into(),
-            },
-            other => other,
-        }
+        with_epoch(e, self.progress.epoch, self.sac.updates)
     }
 }
 
@@ -407,6 +397,23 @@ fn stall_if_asked(out: &Path, epoch: usize) {
         loop {
             std::thread::sleep(std::time::Duration::from_secs(1));
         }
+    }
+}
+
+/// `e` located in the epoch after `epoch` (the one running) and at update
+/// `updates` where it does not say so itself.
+fn with_epoch(e: SacError, epoch: usize, updates: u64) -> SacError {
+    match e {
+        SacError::NonFinite { what, update, value, .. } => {
+            SacError::NonFinite { what, epoch: epoch + 1, update, value }
+        }
+        SacError::Nn(mes_nn::NnError::NonFinite { name }) => SacError::NonFinite {
+            what: format!("gradient ({name})"),
+            epoch: epoch + 1,
+            update: updates,
+            value: "NaN or inf".into(),
+        },
+        other => other,
     }
 }
 

@@ -110,36 +110,7 @@ fn mela_gradient_check_in_f64() {
     };
     let net = MelaNet::<f32>::new(&config, &mut seeded_rng(5)).unwrap().cast::<f64>();
     let x: Tensor<f64> = uniform(3, 5, -1.0, 1.0, &mut seeded_rng(6));
-    let loss_of = |net: &MelaNet<f64>| {
-        let mut g = Graph::new();
-        let p = g.constants(net.params());
-        let xv = g.constant(&x);
-        let y = net.forward(&mut g, &p, xv);
-        g.value(y).data().iter().enumerate().map(|(i, v)| v * (i as f64 + 1.0).sin()).sum::<f64>()
-    };
-    let mut g = Graph::new();
-    let p = g.params(net.params());
-    let xv = g.constant(&x);
-    let y = net.forward(&mut g, &p, xv);
-    let (rows, cols) = g.value(y).shape();
-    let r = g.input(Tensor::from_fn(rows, cols, |a, b| ((a * cols + b) as f64 + 1.0).sin()));
-    let weighted = g.mul(y, r);
-    let loss = g.sum(weighted);
-    g.backward(loss).unwrap();
-    let grads = g.take_grads(&p);
-    let h = 1e-6;
-    for (k, grad) in grads.iter().enumerate() {
-        for j in 0..grad.len() {
-            let mut plus = net.clone();
-            plus.params_mut()[k].data_mut()[j] += h;
-            let mut minus = net.clone();
-            minus.params_mut()[k].data_mut()[j] -= h;
-            let numeric = (loss_of(&plus) - loss_of(&minus)) / (2.0 * h);
-            let analytic = grad.data()[j];
-            let err = (numeric - analytic).abs() / numeric.abs().max(analytic.abs()).max(1.0);
-            assert!(err < 1e-6, "{}[{j}]: analytic {analytic}, numeric {numeric}", net.param_names()[k]);
-        }
-    }
+    crate::ops::gradcheck::check_network(&net, &x);
 }
 
 #[test]

@@ -126,36 +126,5 @@ fn squashed_gaussian_moe_gradient_check_in_f64() {
         .unwrap()
         .cast::<f64>();
     let x: Tensor<f64> = uniform(3, 5, -1.0, 1.0, &mut seeded_rng(11));
-    let weights = |rows: usize, cols: usize| Tensor::from_fn(rows, cols, |a, b| ((a * cols + b) as f64 + 1.0).sin());
-    let loss_of = |net: &MoeNet<f64>| {
-        let mut g = Graph::new();
-        let p = g.constants(net.params());
-        let xv = g.constant(&x);
-        let y = net.forward(&mut g, &p, xv);
-        let (rows, cols) = g.value(y).shape();
-        g.value(y).data().iter().zip(weights(rows, cols).data()).map(|(v, w)| v * w).sum::<f64>()
-    };
-    let mut g = Graph::new();
-    let p = g.params(net.params());
-    let xv = g.constant(&x);
-    let y = net.forward(&mut g, &p, xv);
-    let (rows, cols) = g.value(y).shape();
-    let r = g.input(weights(rows, cols));
-    let weighted = g.mul(y, r);
-    let loss = g.sum(weighted);
-    g.backward(loss).unwrap();
-    let grads = g.take_grads(&p);
-    let h = 1e-6;
-    for (k, grad) in grads.iter().enumerate() {
-        for j in 0..grad.len() {
-            let mut plus = net.clone();
-            plus.params_mut()[k].data_mut()[j] += h;
-            let mut minus = net.clone();
-            minus.params_mut()[k].data_mut()[j] -= h;
-            let numeric = (loss_of(&plus) - loss_of(&minus)) / (2.0 * h);
-            let analytic = grad.data()[j];
-            let err = (numeric - analytic).abs() / numeric.abs().max(analytic.abs()).max(1.0);
-            assert!(err < 1e-6, "{}[{j}]: analytic {analytic}, numeric {numeric}", net.param_names()[k]);
-        }
-    }
+    crate::ops::gradcheck::check_network(&net, &x);
 }

@@ -55,6 +55,42 @@ pub(crate) fn check(name: &str, inputs: Vec<Tensor<f64>>, f: &dyn Fn(&mut Graph<
     eprintln!("{name}: max relative error {worst:.2e}");
 }
 
+/// Checks the gradient of a whole network's forward with respect to every
+/// parameter, on input `x`, in f64 (MELA, MoE and their blends).
+pub(crate) fn check_network<N: crate::Network<f64> + crate::Module<f64> + Clone>(net: &N, x: &Tensor<f64>) {
+    let weights = |rows: usize, cols: usize| Tensor::from_fn(rows, cols, |a, b| ((a * cols + b) as f64 + 1.0).sin());
+    let loss_of = |net: &N| {
+        let mut g = Graph::new();
+        let p = g.constants(net.params());
+        let xv = g.constant(x);
+        let y = net.forward(&mut g, &p, xv);
+        let (rows, cols) = g.value(y).shape();
+        g.value(y).data().iter().zip(weights(rows, cols).data()).map(|(v, w)| v * w).sum::<f64>()
+    };
+    let mut g = Graph::new();
+    let p = g.params(net.params());
+    let xv = g.constant(x);
+    let y = net.forward(&mut g, &p, xv);
+    let (rows, cols) = g.value(y).shape();
+    let r = g.input(weights(rows, cols));
+    let weighted = g.mul(y, r);
+    let loss = g.sum(weighted);
+    g.backward(loss).unwrap();
+    let grads = g.take_grads(&p);
+    for (k, grad) in grads.iter().enumerate() {
+        for j in 0..grad.len() {
+            let mut plus = net.clone();
+            plus.params_mut()[k].data_mut()[j] += H;
+            let mut minus = net.clone();
+            minus.params_mut()[k].data_mut()[j] -= H;
+            let numeric = (loss_of(&plus) - loss_of(&minus)) / (2.0 * H);
+            let analytic = grad.data()[j];
+            let err = (numeric - analytic).abs() / numeric.abs().max(analytic.abs()).max(1.0);
+            assert!(err < TOL, "{}[{j}]: analytic {analytic}, numeric {numeric}", net.param_names()[k]);
+        }
+    }
+}
+
 fn rand(rows: usize, cols: usize, lo: f64, hi: f64, seed: u64) -> Tensor<f64> {
     uniform(rows, cols, lo, hi, &mut seeded_rng(seed))
 }

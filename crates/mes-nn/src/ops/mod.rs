@@ -11,7 +11,7 @@ pub(crate) mod softmax;
 mod unary;
 
 #[cfg(test)]
-mod gradcheck;
+pub(crate) mod gradcheck;
 
 use crate::graph::{Backprop, Var};
 use crate::{Scalar, Tensor};
