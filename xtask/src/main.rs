@@ -8,6 +8,7 @@ mod gate_trace;
 mod pipeline;
 mod play;
 mod plot;
+mod replay;
 mod select_states;
 mod ship;
 mod study;
@@ -18,6 +19,8 @@ mod tsne;
 mod experts_tests;
 #[cfg(test)]
 mod train_tests;
+#[cfg(test)]
+mod replay_tests;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

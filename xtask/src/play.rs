@@ -6,12 +6,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use mes_sac::{PolicyWorkspace, forward_one, load_actor, scale_action};
+use mes_sac::{PolicyWorkspace, forward_one, scale_action};
 use mes_sim::tasks::TaskConfig;
-use mes_sim::{BaselineTrot, Measurement, PlaySummary, QuadrupedConfig, QuadrupedEnv, TrotConfig, play};
+use mes_sim::{BaselineTrot, Measurement, PlaySummary, QuadrupedConfig, QuadrupedEnv, TrotConfig, play_observed};
 use plotters::prelude::*;
 
 use mes_pipeline::{RunConfig, workspace_root};
+
+use crate::replay::RolloutRecorder;
 
 #[derive(clap::Args)]
 pub struct PlayArgs {
@@ -32,9 +34,14 @@ pub struct PlayArgs {
     seconds: f64,
     #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
-    /// Also write `trace.csv`, `summary.json` and `gait.svg` here.
+    /// Also write `trace.csv`, `summary.json`, `gait.svg` and
+    /// `recording.json` (the replay's data) here.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write the rollout as one self-contained replay page (HTML, works
+    /// offline): the robot in 3D, play/pause/scrub, and time plots.
+    #[arg(long)]
+    html: Option<PathBuf>,
 }
 
 fn trot_config(path: Option<&Path>) -> Result<TrotConfig> {
@@ -74,19 +81,25 @@ pub fn run(args: &PlayArgs) -> Result<()> {
     if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
         bail!("--seconds {}: must be in (0, 3600]", args.seconds);
     }
-    let (name, summary, trace) = match (&args.controller, &args.checkpoint) {
+    let record = args.html.is_some() || args.out.is_some();
+    let (name, summary, trace, recording) = match (&args.controller, &args.checkpoint) {
         (Some(controller), None) => {
             if controller != "baseline-trot" {
                 bail!("--controller {controller:?}: known controllers: baseline-trot");
             }
             let mut env = controller_env(args.config.as_deref(), args.seconds)?;
             let mut trot = BaselineTrot::new(env.model(), trot_config(args.trot.as_deref())?)?;
-            let (summary, trace) = play(&mut env, args.seed, args.seconds, &mut |e, _| trot.act(e));
-            (controller.clone(), summary, trace)
+            let mut rec = RolloutRecorder::new(controller.clone(), None, Vec::new());
+            let (summary, trace) =
+                play_observed(&mut env, args.seed, args.seconds, &mut |e, _| trot.act(e), &mut |e, obs, s| {
+                    if record {
+                        rec.observe(e, obs, s)
+                    }
+                });
+            (controller.clone(), summary, trace, if record { Some(rec.finish()?) } else { None })
         }
         (None, Some(ck)) => {
-            let (actor, dir) = load_actor(ck)?;
-            let config = RunConfig::load(&dir.join("config.toml"))?;
+            let (actor, config, dir) = crate::evaluate::load_policy(ck)?;
             if config.env.name != "quadruped" || config.env.random_inputs > 0 || config.env.select.is_some() {
                 bail!("{}: play needs a run on the quadruped env without random inputs or env.select", dir.display());
             }
@@ -97,17 +110,28 @@ pub fn run(args: &PlayArgs) -> Result<()> {
             let mut env = spec.quadruped()?;
             let space = mes_env::Env::action_space(&env).clone();
             check_actor_fits(&actor, mes_env::Env::observation_space(&env).dim(), space.dim(), &dir)?;
-            check_actor_matches_config(&actor, &config, &dir)?;
             let mut ws = PolicyWorkspace::new(&actor);
             let d = space.dim();
             let (mut raw, mut a) = (vec![0.0f32; 2 * d], vec![0.0f32; d]);
-            let (summary, trace) = play(&mut env, args.seed, args.seconds, &mut |_, obs| {
-                forward_one(&actor, obs, &mut ws, &mut raw);
-                let squashed: Vec<f32> = raw[..d].iter().map(|x| x.tanh()).collect();
-                scale_action(&squashed, space.low(), space.high(), &mut a);
-                a.clone()
-            });
-            (format!("policy {}", dir.display()), summary, trace)
+            let title = format!("policy {}", dir.display());
+            let mut rec = RolloutRecorder::new(title.clone(), Some(&actor), crate::replay::expert_names(&dir));
+            let (summary, trace) = play_observed(
+                &mut env,
+                args.seed,
+                args.seconds,
+                &mut |_, obs| {
+                    forward_one(&actor, obs, &mut ws, &mut raw);
+                    let squashed: Vec<f32> = raw[..d].iter().map(|x| x.tanh()).collect();
+                    scale_action(&squashed, space.low(), space.high(), &mut a);
+                    a.clone()
+                },
+                &mut |e, obs, s| {
+                    if record {
+                        rec.observe(e, obs, s)
+                    }
+                },
+            );
+            (title, summary, trace, if record { Some(rec.finish()?) } else { None })
         }
         _ => bail!("give exactly one of --controller and --checkpoint"),
     };
@@ -127,6 +151,13 @@ pub fn run(args: &PlayArgs) -> Result<()> {
             .with_context(|| format!("writing {}", out.display()))?;
         std::fs::write(out.join("summary.json"), format!("{json}\n"))?;
         gait_plot(&trace, &summary, &out.join("gait.svg"))?;
+        if let Some(rec) = &recording {
+            std::fs::write(out.join("recording.json"), serde_json::to_string(rec)?)
+                .with_context(|| format!("writing {}", out.join("recording.json").display()))?;
+        }
+    }
+    if let (Some(path), Some(rec)) = (&args.html, &recording) {
+        crate::replay::write_page(rec, path)?;
     }
     println!("{json}");
     Ok(())

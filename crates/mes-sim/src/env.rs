@@ -57,6 +57,8 @@ pub struct QuadrupedEnv {
     start_time_s: f64,
     max_steps: usize,
     next_push_s: f64,
+    /// The push (N s, world x and y) applied in the last step, if any.
+    last_push: Option<[f64; 2]>,
     dynamics: DynamicsSample,
     terms: Vec<f64>,
     /// The action after actuator faults, [-1, 1] units.
@@ -138,6 +140,7 @@ impl QuadrupedEnv {
             start_time_s: 0.0,
             max_steps,
             next_push_s: f64::INFINITY,
+            last_push: None,
             terms,
             applied: [0.0; NUM_JOINTS],
         })
@@ -223,6 +226,12 @@ impl QuadrupedEnv {
         self.randomisation = r;
         self.full_randomisation = r;
         Ok(())
+    }
+
+    /// The base push (impulse, N s, along world x and y) the last step
+    /// applied, if it applied one.
+    pub fn last_push(&self) -> Option<[f64; 2]> {
+        self.last_push
     }
 
     /// The task, mutably (curricula change its weights).
@@ -341,6 +350,7 @@ impl Env for QuadrupedEnv {
         self.world = World::new(&self.model, &self.config.physics, &self.config.scene, dt)
             .expect("the same config built this world before");
         self.dead = false;
+        self.last_push = None;
         let efforts: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.model.joints()[i].effort);
         let links = self.model.link_names().len();
         self.dynamics =
@@ -404,9 +414,11 @@ impl Env for QuadrupedEnv {
         self.faults.apply_actuator(&mut a, &mut self.rng.actuator_faults);
         self.applied = a;
         let targets = self.map.targets(&a);
+        self.last_push = None;
         if self.m.time_s - self.start_time_s >= self.next_push_s {
             let [x, y] = self.config.pushes.draw(&mut self.rng.pushes);
             self.world.push_base(Vector::new(x as Real, y as Real, 0.0));
+            self.last_push = Some([x, y]);
             self.schedule_push();
         }
         let mut plant = WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] };

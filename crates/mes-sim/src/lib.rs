@@ -12,7 +12,27 @@
 //!   imitation, robust locomotion) and their TOML form.
 //! - [`BaselineTrot`]: the model-based trotting controller, whose gait cycle
 //!   is the imitation [`Reference`] and the baseline of section 6.1; [`play`]
-//!   runs it (or a policy) for a while.
+//!   runs it (or a policy) for a while; a [`Recorder`] keeps what it did as
+//!   a [`Recording`] that `xtask play --html` draws.
+//!
+//! The quadruped standing still: one 25 Hz step of the zero action (the
+//! nominal stance) runs 16 PD ticks at 400 Hz and earns the stand reward:
+//!
+//! ```
+//! use std::path::Path;
+//! use mes_env::{Catalogue, Env};
+//! use mes_sim::tasks::Stand;
+//! use mes_sim::{QuadrupedConfig, QuadrupedEnv};
+//!
+//! let reward = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/rewards/stand.toml");
+//! let mut env = QuadrupedEnv::new(QuadrupedConfig::default(), Box::new(Stand::new(&reward, 0.0)?))?;
+//! let obs = env.reset(Some(0));
+//! assert_eq!(obs.len(), env.layout().dim());
+//! let st = env.step(&[0.0; 12]);
+//! assert!(!st.terminated && !st.info.unstable && (env.measurement().time_s - 0.04).abs() < 1e-9);
+//! assert!(st.reward > 0.5 * env.task().max_reward() && st.reward <= env.task().max_reward());
+//! # Ok::<(), mes_sim::SimError>(())
+//! ```
 
 mod action_map;
 mod baseline_trot;
@@ -25,6 +45,7 @@ pub mod kinematics;
 pub mod model;
 mod push;
 mod randomisation;
+mod recording;
 pub mod reference;
 mod rollout;
 mod scene;
@@ -42,8 +63,11 @@ pub use faults::{ActuatorFault, FaultConfig, FaultKind, SensorFault};
 pub use model::{JointSpec, QuadrupedModel};
 pub use push::PushConfig;
 pub use randomisation::{DynamicsSample, Randomisation};
+pub use recording::{
+    Geometry, PushRecord, RECORDING_FORMAT, RECORDING_VERSION, Recorder, Recording, SeriesRecord, ShapeRecord, ShapeRole,
+};
 pub use reference::{Reference, ReferenceFrame};
-pub use rollout::{PlaySummary, play};
+pub use rollout::{PlaySummary, play, play_observed};
 pub use scene::Scene;
 pub use sensors::{CONTACT_FORCE_THRESHOLD, RawSignals};
 pub use task::{Measurement, Outcome, ResetContext, Task};

@@ -2,7 +2,7 @@
 //! summary `xtask play` prints, the trace it plots, and the recording of
 //! reference trajectories.
 
-use mes_env::Env;
+use mes_env::{Env, Step};
 use serde::Serialize;
 
 use crate::SimError;
@@ -21,7 +21,8 @@ pub struct PlaySummary {
     /// `duration_s`, m/s.
     pub forward_velocity_mean: f64,
     /// The robot fell: base below 0.25 m, a link other than a foot on the
-    /// ground, self-collision, or an unstable simulation.
+    /// ground, or self-collision after having stood for a second (a start
+    /// on the ground is not a fall), or an unstable simulation.
     pub fell: bool,
     /// Straight-line base displacement in the ground plane, m.
     pub distance_m: f64,
@@ -41,17 +42,43 @@ pub fn play(
     seconds: f64,
     act: &mut dyn FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32>,
 ) -> (PlaySummary, Vec<Measurement>) {
+    play_observed(env, seed, seconds, act, &mut |_, _, _| {})
+}
+
+/// What [`play_observed`] calls after the reset and every step.
+pub type Observer<'a> = dyn FnMut(&QuadrupedEnv, &[f32], Option<&Step>) + 'a;
+
+/// [`play`], calling `observe` with the env, its observation and the step
+/// (`None` right after the reset) after the reset and after every step: a
+/// [`Recorder`](crate::Recorder) hooks in here.
+pub fn play_observed(
+    env: &mut QuadrupedEnv,
+    seed: u64,
+    seconds: f64,
+    act: &mut dyn FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32>,
+    observe: &mut Observer<'_>,
+) -> (PlaySummary, Vec<Measurement>) {
     let mut obs = env.reset(Some(seed));
+    observe(env, &obs, None);
     let start = env.measurement().clone();
     let steps = (seconds * env.config().control.policy_hz).round() as usize;
     let mut trace = vec![start.clone()];
     let (mut fell, mut reward) = (false, 0.0);
+    // A start on the ground (gait recovery) is not a fall: only coming down
+    // after standing for a second is (rolling over passes through poses
+    // that look upright for a moment).
+    let up_for = (env.config().control.policy_hz).round() as usize;
+    let (mut was_up, mut up_steps) = (!locomotion_terminated(&start), 0);
     for _ in 0..steps {
         let action = act(env, &obs);
         let s = env.step(&action);
         reward += s.reward;
+        observe(env, &s.obs, Some(&s));
         trace.push(env.measurement().clone());
-        fell = s.info.unstable || locomotion_terminated(env.measurement());
+        let down = locomotion_terminated(env.measurement());
+        fell = s.info.unstable || (was_up && down);
+        up_steps = if down { 0 } else { up_steps + 1 };
+        was_up |= up_steps >= up_for;
         obs = s.obs;
         if fell || s.terminated || s.truncated {
             break;

@@ -1,0 +1,366 @@
+//! Rollout recordings: every collider's shape once, its world pose at every
+//! policy step, foot contacts, pushes and named time series. `xtask play
+//! --html` draws one as a replay page; other tools can read the JSON.
+//!
+//! The format (`format = "mes-recording"`, `version = 1`) is documented on
+//! [`Recording`]; a change that old readers would misread bumps the version.
+
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::SimError;
+use crate::env::QuadrupedEnv;
+
+/// The `format` field of every recording.
+pub const RECORDING_FORMAT: &str = "mes-recording";
+/// The version this crate writes and reads.
+pub const RECORDING_VERSION: u32 = 1;
+
+/// One rollout, as JSON. Lengths agree: `times`, `poses`, `contacts` and
+/// every `series[i].values` have one entry per frame (the reset state, then
+/// one per 25 Hz policy step).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Recording {
+    /// Always [`RECORDING_FORMAT`].
+    pub format: String,
+    /// [`RECORDING_VERSION`] when written.
+    pub version: u32,
+    /// What was played (a controller's name or a policy's directory).
+    pub title: String,
+    /// Frames per second of simulated time (the policy rate, typically 25).
+    pub frame_hz: f64,
+    /// Every collider: the robot's links first (URDF order), then the scene.
+    pub shapes: Vec<ShapeRecord>,
+    /// Time of each frame since the episode's start, s.
+    pub times: Vec<f64>,
+    /// Per frame, the world pose of each moving shape (in `shapes` order,
+    /// static ones skipped) as `x y z qx qy qz qw` (m, unit quaternion),
+    /// rounded to 1e-4.
+    pub poses: Vec<Vec<f32>>,
+    /// Per frame, a bit per foot in canonical leg order (LF, RF, LH, RH):
+    /// bit i set when foot i carries more than the contact threshold.
+    pub contacts: Vec<u8>,
+    /// Base pushes (section 5.3.1): when, and the impulse, N s.
+    pub pushes: Vec<PushRecord>,
+    /// Named curves: `base` (height, forward velocity) always; the caller
+    /// adds others (`gate` weights of an MES policy, `reward` terms).
+    pub series: Vec<SeriesRecord>,
+}
+
+/// One collider's shape, in its own frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShapeRecord {
+    /// The link's name, or `scene` / `ground`.
+    pub name: String,
+    pub role: ShapeRole,
+    pub geometry: Geometry,
+    /// `Some(pose)` for a shape that never moves (scene objects, ground);
+    /// `None` for one whose pose is in every frame.
+    pub fixed_pose: Option<[f32; 7]>,
+}
+
+/// What a shape is, for colouring.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ShapeRole {
+    /// A robot link's body.
+    Link,
+    /// Foot `i` (canonical leg order), marked while in contact.
+    Foot(u8),
+    /// The floor; its top face is at z = 0.
+    Ground,
+    /// Anything else the robot stands on: planks, a slippery patch.
+    Scene,
+}
+
+/// A primitive solid, sizes in m.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Geometry {
+    Box {
+        half_extents: [f32; 3],
+    },
+    Sphere {
+        radius: f32,
+    },
+    /// Along the shape frame's y axis (parry's convention), like `Capsule`.
+    Cylinder {
+        half_height: f32,
+        radius: f32,
+    },
+    Capsule {
+        half_height: f32,
+        radius: f32,
+    },
+}
+
+/// A push applied during the step that ends at `time_s`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PushRecord {
+    pub time_s: f64,
+    pub impulse: [f64; 3],
+}
+
+/// A named curve, one value per frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeriesRecord {
+    pub name: String,
+    /// Curves of one group share a plot: `base`, `gate`, `reward`.
+    pub group: String,
+    pub unit: String,
+    pub values: Vec<f64>,
+}
+
+/// Builds a [`Recording`] frame by frame from an env.
+#[derive(Debug)]
+pub struct Recorder {
+    rec: Recording,
+    /// Each moving shape's link (parent body) and its pose in the link frame.
+    moving: Vec<(usize, Pose)>,
+    /// How many caller series each frame brings, after the built-in ones.
+    extra: usize,
+    start_s: f64,
+}
+
+impl Recorder {
+    /// Reads the shapes of `env`'s current world (call after `reset`) and
+    /// declares the caller's series as `(name, group, unit)`.
+    pub fn new(env: &QuadrupedEnv, title: &str, series: &[(&str, &str, &str)]) -> Result<Self, SimError> {
+        let world = env.world();
+        let pw = world.physics();
+        let names = env.model().link_names();
+        let feet = env.model().feet();
+        let (mut shapes, mut moving) = (Vec::new(), Vec::new());
+        for (link, handles) in world.colliders.iter().enumerate() {
+            for (k, &h) in handles.iter().enumerate() {
+                let c = &pw.colliders[h];
+                let role = match feet.iter().position(|&f| f == (link, k)) {
+                    Some(i) => ShapeRole::Foot(i as u8),
+                    None => ShapeRole::Link,
+                };
+                let (geometry, local) = geometry(c.shape(), &names[link])?;
+                shapes.push(ShapeRecord { name: names[link].clone(), role, geometry, fixed_pose: None });
+                moving.push((link, c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY) * local));
+            }
+        }
+        for (_, c) in pw.colliders.iter() {
+            if c.parent().is_some() {
+                continue;
+            }
+            let ground = shapes.iter().all(|s| s.role != ShapeRole::Ground) && is_ground(c);
+            let (role, name) = if ground { (ShapeRole::Ground, "ground") } else { (ShapeRole::Scene, "scene") };
+            let (geometry, local) = geometry(c.shape(), name)?;
+            let pose = *c.position() * local;
+            shapes.push(ShapeRecord { name: name.into(), role, geometry, fixed_pose: Some(pose7(&pose)) });
+        }
+        let extra = series.len();
+        let mut all = vec![("base_height", "base", "m"), ("forward_velocity", "base", "m/s")];
+        all.extend_from_slice(series);
+        let series = all
+            .iter()
+            .map(|&(n, g, u)| SeriesRecord { name: n.into(), group: g.into(), unit: u.into(), values: Vec::new() })
+            .collect();
+        let rec = Recording {
+            format: RECORDING_FORMAT.into(),
+            version: RECORDING_VERSION,
+            title: title.into(),
+            frame_hz: env.config().control.policy_hz,
+            shapes,
+            times: Vec::new(),
+            poses: Vec::new(),
+            contacts: Vec::new(),
+            pushes: Vec::new(),
+            series,
+        };
+        Ok(Self { rec, moving, extra, start_s: env.measurement().time_s })
+    }
+
+    /// Appends the env's current state as a frame, with one value per
+    /// declared series (in declaration order).
+    pub fn frame(&mut self, env: &QuadrupedEnv, values: &[f64]) {
+        assert_eq!(values.len(), self.extra, "one value per declared series");
+        let world = env.world();
+        let m = env.measurement();
+        let t = m.time_s - self.start_s;
+        let mut poses = Vec::with_capacity(7 * self.moving.len());
+        // From the bodies: collider poses are stale right after a reset.
+        for &(link, local) in &self.moving {
+            poses.extend_from_slice(&pose7(&(world.link_pose(link) * local)));
+        }
+        self.rec.times.push(round(t));
+        self.rec.poses.push(poses);
+        self.rec.contacts.push(m.foot_contact.iter().enumerate().map(|(i, &c)| (c as u8) << i).sum());
+        if let Some([x, y]) = env.last_push() {
+            self.rec.pushes.push(PushRecord { time_s: round(t), impulse: [x, y, 0.0] });
+        }
+        let built_in = [m.base_pos[2], m.lin_vel[0]];
+        for (s, v) in self.rec.series.iter_mut().zip(built_in.iter().chain(values)) {
+            s.values.push(round(*v));
+        }
+    }
+
+    /// Frames so far.
+    pub fn len(&self) -> usize {
+        self.rec.times.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rec.times.is_empty()
+    }
+
+    pub fn finish(self) -> Recording {
+        self.rec
+    }
+}
+
+impl Recording {
+    /// Parses and checks a recording: format, version, and that every
+    /// per-frame field has one entry per frame.
+    pub fn from_json(text: &str, file: &str) -> Result<Self, SimError> {
+        let rec: Recording =
+            serde_json::from_str(text).map_err(|e| SimError::Parse { file: file.into(), message: e.to_string() })?;
+        if rec.format != RECORDING_FORMAT {
+            return Err(SimError::config("format", &rec.format, format!("must be {RECORDING_FORMAT:?}")).in_file(file));
+        }
+        if rec.version != RECORDING_VERSION {
+            return Err(SimError::config(
+                "version",
+                rec.version,
+                format!("this build reads version {RECORDING_VERSION}"),
+            )
+            .in_file(file));
+        }
+        let n = rec.times.len();
+        let moving = rec.shapes.iter().filter(|s| s.fixed_pose.is_none()).count();
+        if rec.poses.len() != n || rec.contacts.len() != n {
+            return Err(SimError::config("poses", rec.poses.len(), format!("need one per frame ({n})")).in_file(file));
+        }
+        if let Some(i) = rec.poses.iter().position(|p| p.len() != 7 * moving) {
+            return Err(
+                SimError::config(format!("poses[{i}]"), rec.poses[i].len(), format!("need 7 x {moving}")).in_file(file)
+            );
+        }
+        if let Some(s) = rec.series.iter().find(|s| s.values.len() != n) {
+            return Err(SimError::config(format!("series {:?}", s.name), s.values.len(), format!("need {n} values"))
+                .in_file(file));
+        }
+        Ok(rec)
+    }
+}
+
+/// The floor the scene builder puts first: a box whose top face is z = 0.
+fn is_ground(c: &Collider) -> bool {
+    c.shape().as_cuboid().is_some_and(|b| b.half_extents.x >= 50.0) && (c.position().translation.z + 0.5).abs() < 1e-3
+}
+
+/// The drawable primitive of a parry shape and the pose of that primitive
+/// in the collider's frame (a capsule's segment need not be centred on y).
+fn geometry(shape: &dyn Shape, name: &str) -> Result<(Geometry, Pose), SimError> {
+    if let Some(b) = shape.as_cuboid() {
+        let h = b.half_extents;
+        return Ok((Geometry::Box { half_extents: [h.x, h.y, h.z] }, Pose::IDENTITY));
+    }
+    if let Some(b) = shape.as_ball() {
+        return Ok((Geometry::Sphere { radius: b.radius }, Pose::IDENTITY));
+    }
+    if let Some(c) = shape.as_cylinder() {
+        return Ok((Geometry::Cylinder { half_height: c.half_height, radius: c.radius }, Pose::IDENTITY));
+    }
+    if let Some(c) = shape.as_capsule() {
+        let (a, b) = (c.segment.a, c.segment.b);
+        let d = b - a;
+        let rot = Rotation::from_rotation_arc(Vector::Y, d.normalize_or(Vector::Y));
+        let pose = Pose::from_parts((a + b) * 0.5, rot);
+        return Ok((Geometry::Capsule { half_height: d.length() / 2.0, radius: c.radius }, pose));
+    }
+    Err(SimError::config(
+        format!("collider of {name}"),
+        format!("{:?}", shape.shape_type()),
+        "a recording draws boxes, spheres, cylinders and capsules",
+    ))
+}
+
+fn round(x: f64) -> f64 {
+    (x * 1e4).round() / 1e4
+}
+
+fn pose7(p: &Pose) -> [f32; 7] {
+    let (t, q) = (p.translation, p.rotation);
+    [t.x, t.y, t.z, q.x, q.y, q.z, q.w].map(|v| ((v as f64 * 1e4).round() / 1e4) as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use mes_env::Env;
+
+    use super::*;
+    use crate::tasks::Stand;
+    use crate::tests::reward_path;
+    use crate::{PushConfig, QuadrupedConfig, Scene};
+
+    fn env(config: QuadrupedConfig) -> QuadrupedEnv {
+        QuadrupedEnv::new(config, Box::new(Stand::new(&reward_path("stand.toml"), 0.0).unwrap())).unwrap()
+    }
+
+    fn record(env: &mut QuadrupedEnv, steps: usize) -> Recording {
+        env.reset(Some(3));
+        let mut r = Recorder::new(env, "test", &[("reward", "reward", "1")]).unwrap();
+        r.frame(env, &[0.0]);
+        for _ in 0..steps {
+            let s = env.step(&[0.0; 12]);
+            r.frame(env, &[s.reward]);
+        }
+        r.finish()
+    }
+
+    #[test]
+    fn frames_hold_every_moving_shape_and_the_base_where_the_env_measures_it() {
+        let mut e = env(QuadrupedConfig::default());
+        let rec = record(&mut e, 10);
+        let moving = rec.shapes.iter().filter(|s| s.fixed_pose.is_none()).count();
+        let colliders: usize = e.world().colliders.iter().map(Vec::len).sum();
+        assert_eq!(moving, colliders);
+        assert_eq!(rec.shapes.iter().filter(|s| matches!(s.role, ShapeRole::Foot(_))).count(), 4);
+        assert_eq!(rec.shapes.iter().filter(|s| s.role == ShapeRole::Ground).count(), 1);
+        assert_eq!((rec.times.len(), rec.poses.len(), rec.contacts.len()), (11, 11, 11));
+        assert!(rec.poses.iter().all(|p| p.len() == 7 * moving));
+        // The base box is the first shape: its centre is the measured base position.
+        let base = e.model().base_link();
+        let first = rec.shapes.iter().position(|s| s.name == e.model().link_names()[base]).unwrap();
+        let p = &rec.poses[10][7 * first..7 * first + 3];
+        let m = e.measurement().base_pos;
+        assert!((0..3).all(|i| (p[i] as f64 - m[i]).abs() < 2e-4), "{p:?} vs {m:?}");
+        // Standing on four feet: every contact bit set.
+        assert_eq!(rec.contacts[10], 0b1111);
+        assert_eq!(rec.series[0].values[10], (m[2] * 1e4).round() / 1e4);
+        assert!(rec.pushes.is_empty());
+    }
+
+    #[test]
+    fn the_json_round_trips_and_bad_files_are_refused_by_field() {
+        let config = QuadrupedConfig {
+            pushes: PushConfig { magnitude: [30.0, 30.0], interval_s: [0.2, 0.2] },
+            scene: Scene::Planks { count: 3, max_height: 0.05, seed: 1 },
+            ..QuadrupedConfig::default()
+        };
+        let rec = record(&mut env(config), 12);
+        assert!(!rec.pushes.is_empty(), "a push every 0.2 s");
+        let magnitude = rec.pushes[0].impulse[0].hypot(rec.pushes[0].impulse[1]);
+        assert!((magnitude - 30.0).abs() < 1e-6, "{magnitude}");
+        assert_eq!(rec.shapes.iter().filter(|s| s.role == ShapeRole::Scene).count(), 3);
+        let text = serde_json::to_string(&rec).unwrap();
+        assert_eq!(Recording::from_json(&text, "r.json").unwrap(), rec);
+        let mut short = rec.clone();
+        short.poses.pop();
+        let err = Recording::from_json(&serde_json::to_string(&short).unwrap(), "r.json").unwrap_err().to_string();
+        assert!(err.contains("r.json") && err.contains("poses"), "{err}");
+        let err = Recording::from_json(&text.replace("\"version\":1", "\"version\":9"), "r.json").unwrap_err();
+        assert!(err.to_string().contains("version"), "{err}");
+        let err = Recording::from_json("{\"format\":1}", "r.json").unwrap_err();
+        assert!(err.to_string().contains("r.json"), "{err}");
+    }
+}
