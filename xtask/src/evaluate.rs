@@ -226,6 +226,8 @@ pub struct EvaluateArgs {
     /// Episodes run on this many threads (the numbers do not depend on it).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    #[command(flatten)]
+    pub output: crate::report::Output,
 }
 
 /// The seed of held-out evaluation episode `i`: another mixing constant
@@ -549,6 +551,17 @@ pub fn run(args: &EvaluateArgs) -> Result<()> {
     bar.set_style(ProgressStyle::with_template("{bar:30} episode {pos}/{len} [{elapsed_precise}]").expect("template"));
     let line = evaluate(args, &bar)?;
     bar.finish_and_clear();
-    println!("{line}");
-    Ok(())
+    let json: serde_json::Value = serde_json::from_str(&line)?;
+    let title = format!(
+        "{} suite, {} held-out episodes of {} ({} ranges{}{}, {} scene)",
+        json["suite"].as_str().unwrap_or("?"),
+        json["episodes"],
+        json["checkpoint"].as_str().unwrap_or("?"),
+        json["ranges"].as_str().unwrap_or("?"),
+        if args.pushes { ", pushes" } else { "" },
+        json["fault"].as_str().map(|f| format!(", {f} fault")).unwrap_or_default(),
+        json["scene"].as_str().unwrap_or("?"),
+    );
+    let skip = ["suite", "checkpoint", "episodes", "seed", "ranges", "pushes", "fault", "scene"];
+    crate::report::finish(args.output, &json, &crate::report::fields(title, &json, &skip), None)
 }

@@ -31,6 +31,7 @@ fn shipped_experts_load_and_act_on_their_suites() {
             fault: None,
             scene: crate::evaluate::SceneArg::Flat,
             threads: 1,
+            output: Default::default(),
         };
         let line = evaluate(&args, &ProgressBar::hidden()).unwrap_or_else(|e| panic!("{name}: {e:#}"));
         let v: serde_json::Value = serde_json::from_str(&line).unwrap();
@@ -152,6 +153,7 @@ fn a_mela_of_the_shipped_experts_forced_to_one_scores_as_that_expert_alone() {
                 fault: None,
                 scene: crate::evaluate::SceneArg::Flat,
                 threads: 2,
+                output: Default::default(),
             };
             let line = evaluate(&args, &ProgressBar::hidden()).unwrap();
             let v: serde_json::Value = serde_json::from_str(&line).unwrap();
@@ -188,6 +190,7 @@ fn the_shipped_mes_policy_runs_the_robust_suite() {
         fault: None,
         scene: crate::evaluate::SceneArg::Flat,
         threads: 2,
+        output: Default::default(),
     };
     let line = evaluate(&args, &ProgressBar::hidden()).unwrap();
     let v: serde_json::Value = serde_json::from_str(&line).unwrap();

@@ -9,6 +9,7 @@ mod pipeline;
 mod play;
 mod plot;
 mod replay;
+mod report;
 mod select_states;
 mod ship;
 mod study;
@@ -18,9 +19,9 @@ mod tsne;
 #[cfg(test)]
 mod experts_tests;
 #[cfg(test)]
-mod train_tests;
-#[cfg(test)]
 mod replay_tests;
+#[cfg(test)]
+mod train_tests;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};

@@ -27,6 +27,8 @@ pub struct PipelineArgs {
     /// Overrides every stage's `train.seed`.
     #[arg(long, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: Option<u64>,
+    #[command(flatten)]
+    output: crate::report::Output,
 }
 
 fn parse_reuse(s: &str) -> Result<(String, PathBuf), String> {
@@ -56,6 +58,42 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
     }
     let options = Options { profile: args.profile.clone(), seed: args.seed, reuse, tweak: None };
     let summary = Pipeline::from_config(config, &out, options)?.run()?;
-    println!("{}", serde_json::to_string(&summary)?);
-    Ok(())
+    // `Pipeline::run` keeps the JSON as OUT/pipeline.json.
+    crate::report::finish(args.output, &summary, &table(&summary, &out), None)
+}
+
+/// Each policy's stage-2 return, the gate's use of each expert, and where
+/// the files are.
+fn table(summary: &serde_json::Value, out: &std::path::Path) -> crate::report::Table {
+    let episodes = summary["episodes"].as_u64().unwrap_or(0);
+    let mut t = crate::report::Table::new(
+        format!("MES pipeline: stage-2 task return over {episodes} held-out episodes"),
+        &["policy", "return", "run"],
+    );
+    for r in summary["stage2_task_returns"].as_array().into_iter().flatten() {
+        t.row(vec![
+            r["policy"].as_str().unwrap_or("?").to_owned(),
+            crate::report::mean_std(&r["return_mean"], &r["return_std"]),
+            r["run"].as_str().unwrap_or("").to_owned(),
+        ]);
+    }
+    if let Some(m) = summary["stage2_start"]["eval_return_mean"].as_f64() {
+        t.note(format!("the synthesised policy before any stage-2 update: {m:.1}"));
+    }
+    if let Some(usage) = summary["gate_usage"]["experts"].as_array() {
+        let parts: Vec<String> = usage
+            .iter()
+            .map(|u| {
+                format!("{} {:.2}", u["expert"].as_str().unwrap_or("?"), u["alpha_mean"].as_f64().unwrap_or(f64::NAN))
+            })
+            .collect();
+        t.note(format!("mean gate weight: {}", parts.join(", ")));
+    }
+    t.note(format!("both stages and pipeline.json (this summary as JSON) in {}", out.display()));
+    t.note(format!(
+        "watch it: cargo xtask play --checkpoint {} --html {}/replay.html",
+        summary["stage2"]["out"].as_str().unwrap_or("<stage 2 run>"),
+        out.display()
+    ));
+    t
 }

@@ -42,6 +42,8 @@ pub struct PlayArgs {
     /// offline): the robot in 3D, play/pause/scrub, and time plots.
     #[arg(long)]
     html: Option<PathBuf>,
+    #[command(flatten)]
+    output: crate::report::Output,
 }
 
 fn trot_config(path: Option<&Path>) -> Result<TrotConfig> {
@@ -149,7 +151,6 @@ pub fn run(args: &PlayArgs) -> Result<()> {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         std::fs::write(out.join("trace.csv"), trace_csv(&trace))
             .with_context(|| format!("writing {}", out.display()))?;
-        std::fs::write(out.join("summary.json"), format!("{json}\n"))?;
         gait_plot(&trace, &summary, &out.join("gait.svg"))?;
         if let Some(rec) = &recording {
             std::fs::write(out.join("recording.json"), serde_json::to_string(rec)?)
@@ -159,8 +160,24 @@ pub fn run(args: &PlayArgs) -> Result<()> {
     if let (Some(path), Some(rec)) = (&args.html, &recording) {
         crate::replay::write_page(rec, path)?;
     }
-    println!("{json}");
-    Ok(())
+    let mut t = crate::report::Table::new(
+        format!("played {name} (seed {})", args.seed),
+        &["time", "distance", "forward speed", "fell", "reward/step"],
+    );
+    t.row(vec![
+        format!("{:.2} s", summary.duration_s),
+        format!("{:.2} m", summary.distance_m),
+        format!("{:.2} m/s", summary.forward_velocity_mean),
+        if summary.fell { "yes".into() } else { "no".into() },
+        format!("{:.3}", summary.reward_mean),
+    ]);
+    if let Some(out) = &args.out {
+        t.note(format!("trace, gait plot and recording in {}", out.display()));
+    }
+    if let Some(path) = &args.html {
+        t.note(format!("replay page: {} (open it in a browser)", path.display()));
+    }
+    crate::report::finish(args.output, &json, &t, args.out.as_deref())
 }
 
 fn trace_csv(trace: &[Measurement]) -> String {

@@ -54,7 +54,9 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             } else {
                 config = RunConfig::load(&out.join("config.toml"))?;
             }
-            train::run(config, &out, resume).with_context(|| format!("run {}", out.display()))?;
+            // One line per run; the summary table comes at the end.
+            train::run(config, &out, resume, crate::report::Output { json: true })
+                .with_context(|| format!("run {}", out.display()))?;
         }
     }
     plot::run(&PlotArgs {

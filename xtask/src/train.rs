@@ -7,6 +7,8 @@ use mes_sac::{evaluate_policy, load_actor, mean_std};
 
 use mes_pipeline::{RunConfig, run_summary, train_run};
 
+use crate::report::{self, Output, Table};
+
 #[derive(clap::Args)]
 pub struct TrainArgs {
     /// The run config (e.g. configs/pendulum.toml).
@@ -34,6 +36,8 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    output: Output,
 }
 
 pub fn train(args: &TrainArgs) -> Result<()> {
@@ -78,19 +82,35 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             (config, out, false)
         }
     };
+    let mut config = config;
     if args.quiet {
-        let mut c = config.clone();
-        c.train.progress = false;
-        return run(c, &out, resume);
+        config.train.progress = false;
     }
-    run(config, &out, resume)
+    run(config, &out, resume, args.output)
 }
 
-/// Trains (or resumes) one run into `out` and prints its JSON summary.
-pub fn run(config: RunConfig, out: &Path, resume: bool) -> Result<()> {
+/// Trains (or resumes) one run into `out` and prints its summary.
+pub fn run(config: RunConfig, out: &Path, resume: bool, output: Output) -> Result<()> {
     train_run(&config, out, resume)?;
-    println!("{}", run_summary(out)?);
-    Ok(())
+    let config = &config;
+    let json = run_summary(out)?;
+    let mut t = Table::new(format!("trained {}", out.display()), &["epochs", "env steps", "eval return", "wall"]);
+    t.row(vec![
+        count(&json["epochs"]),
+        count(&json["env_steps"]),
+        report::mean_std(&json["eval_return_mean"], &json["eval_return_std"]),
+        json["wall_s"].as_f64().map_or("-".into(), |s| format!("{s:.0} s")),
+    ]);
+    t.note(format!("checkpoints in {}/checkpoints, logs in {0}/log.csv", out.display()));
+    if config.env.name == "quadruped" {
+        t.note(format!("watch it: cargo xtask play --checkpoint {} --html {0}/replay.html", out.display()));
+    }
+    report::finish(output, &json, &t, Some(out))
+}
+
+/// A whole number the logs store as a float.
+fn count(v: &serde_json::Value) -> String {
+    v.as_f64().map_or("-".into(), |x| format!("{x:.0}"))
 }
 
 #[derive(clap::Args)]
@@ -103,6 +123,8 @@ pub struct EvalArgs {
     /// Seed of the first episode; episode i uses seed + i.
     #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
+    #[command(flatten)]
+    output: Output,
 }
 
 pub fn eval(args: &EvalArgs) -> Result<()> {
@@ -117,11 +139,14 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let seeds: Vec<u64> = (0..args.episodes as u64).map(|i| args.seed + i).collect();
     let returns = evaluate_policy(&actor, env.as_mut(), &seeds, 100_000);
     let (mean, std) = mean_std(&returns);
-    println!(
-        "{}",
-        serde_json::json!({"return_mean": mean, "return_std": std, "episodes": args.episodes, "checkpoint": ck.display().to_string()})
-    );
-    Ok(())
+    let json = serde_json::json!({"return_mean": mean, "return_std": std, "episodes": args.episodes, "checkpoint": ck.display().to_string()});
+    let mut t = Table::new(format!("evaluated {}", ck.display()), &["episodes", "seeds", "return"]);
+    t.row(vec![
+        args.episodes.to_string(),
+        format!("{}..{}", args.seed, args.seed + args.episodes as u64 - 1),
+        format!("{mean:.1} ± {std:.1}"),
+    ]);
+    report::finish(args.output, &json, &t, None)
 }
 
 #[cfg(test)]

@@ -1,16 +1,16 @@
 //! The SAC agent: networks, optimisers, temperature, and one gradient update.
 
-use mes_nn::{
-    Activation, Adam, AdamConfig, Graph, Mlp, MlpConfig, Module, Network, Rng, Tensor, TensorPool, Var, polyak_update,
-};
+use mes_nn::{Activation, Adam, AdamConfig, Mlp, MlpConfig, Module, Network, Rng, Tensor, TensorPool, polyak_update};
 use rand_distr::{Distribution, StandardNormal};
 
 mod split;
+mod tapes;
 
-use crate::losses::{PolicyInputs, critic_loss, policy_loss, twin_q, value_loss};
-use crate::policy::{PolicyNet, PolicyWorkspace, forward_one, sample};
+use crate::policy::{PolicyNet, PolicyWorkspace, forward_one};
 use crate::replay::Batch;
 use crate::{SacConfig, SacError, Variant};
+pub(crate) use tapes::{PolicyArgs, PolicyOut, entropy_of};
+use tapes::{bootstrap, critic_grads, policy_grads, soft_q_of, value_of, value_step};
 
 /// Losses and statistics of one update, for the log.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -22,6 +22,37 @@ pub struct UpdateStats {
     /// `-mean log pi(a|s)` of the batch's policy samples.
     pub entropy: f64,
     pub smooth_loss: f64,
+}
+
+/// What [`Sac::update_with_noise`] records of one update when asked: the
+/// critics' target and the gradients each optimiser stepped with (before
+/// its optional clipping), in the networks' `params()` order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UpdateTrace {
+    /// `y = r + gamma (1 - done) V'(s')`, `B x 1`, the critics' regression
+    /// target (V' the target V, or the twin-Q variant's soft target Q).
+    pub q_target: Tensor,
+    /// `Q1`'s gradients, then `Q2`'s.
+    pub critic_grads: Vec<Tensor>,
+    /// The actor's; left as they were while `critic_warmup_updates` freeze it.
+    pub actor_grads: Vec<Tensor>,
+    /// V's (the paper's variant only).
+    pub value_grads: Vec<Tensor>,
+    /// The temperature loss's gradient in `log(alpha)`, `mean log pi + H`
+    /// negated; `None` while frozen.
+    pub log_alpha_grad: Option<f32>,
+}
+
+impl Default for UpdateTrace {
+    fn default() -> Self {
+        Self {
+            q_target: Tensor::zeros(0, 0),
+            critic_grads: Vec::new(),
+            actor_grads: Vec::new(),
+            value_grads: Vec::new(),
+            log_alpha_grad: None,
+        }
+    }
 }
 
 /// Networks of SAC. Invariant: `v`/`v_target` exist iff the variant is
@@ -243,8 +274,23 @@ impl Sac {
         (&self.q1, &self.q2)
     }
 
+    /// The twin target critics of the twin-Q variant (`None` for the V net).
+    pub fn critic_targets(&self) -> Option<(&Mlp, &Mlp)> {
+        self.q_targets.as_ref().map(|(t1, t2)| (t1, t2))
+    }
+
+    /// The Polyak-averaged target V of the paper's variant (`None` for twin-Q).
+    pub fn value_target(&self) -> Option<&Mlp> {
+        self.v.as_ref().map(|(_, t)| t)
+    }
+
     pub fn alpha(&self) -> f64 {
         f64::from(self.log_alpha.item()).exp()
+    }
+
+    /// `log(alpha)`, the parameter the temperature's Adam steps.
+    pub fn log_alpha(&self) -> f32 {
+        self.log_alpha.item()
     }
 
     pub fn updates(&self) -> u64 {
@@ -320,17 +366,47 @@ impl Sac {
     /// tape's operations exactly: the result is bit-identical.
     pub fn update(&mut self, batch: &Batch, rng: &mut Rng) -> Result<UpdateStats, SacError> {
         let b = batch.obs.rows();
-        let alpha = self.alpha() as f32;
         let eps = normal(b, self.act_dim, rng);
         let eps_next = normal(b, self.act_dim, rng);
+        self.update_with_noise(batch, &eps, &eps_next, None)
+    }
+
+    /// [`Sac::update`] with its reparameterisation noise given rather than
+    /// drawn: `eps` (`B x dim(A)` standard-normal) samples the policy at
+    /// `batch.obs` (the actor loss, V's target, the temperature), `eps_next`
+    /// at `batch.next_obs` (the twin-Q variant's target; unused by the V
+    /// net). `update` is this with both drawn from `rng`, in that order.
+    ///
+    /// With a `trace`, also records the gradients each optimiser steps
+    /// with and the critics' target, to check the update against another
+    /// implementation (`examples/sb3_crosscheck.rs`); the update then runs
+    /// on one thread (the two-thread one gives the same bits).
+    pub fn update_with_noise(
+        &mut self,
+        batch: &Batch,
+        eps: &Tensor,
+        eps_next: &Tensor,
+        mut trace: Option<&mut UpdateTrace>,
+    ) -> Result<UpdateStats, SacError> {
+        let b = batch.obs.rows();
+        for (name, e) in [("eps", eps), ("eps_next", eps_next)] {
+            if e.shape() != (b, self.act_dim) {
+                return Err(SacError::Env(format!(
+                    "update noise `{name}` is {:?}; the batch needs {:?} (batch x actions)",
+                    e.shape(),
+                    (b, self.act_dim)
+                )));
+            }
+        }
+        let alpha = self.alpha() as f32;
         let mut stats = UpdateStats { alpha: f64::from(alpha), ..UpdateStats::default() };
         let update = self.updates;
-        let parallel = self.threads > 1;
+        let parallel = self.threads > 1 && trace.is_none();
         // After a warm start the critics learn first: an untrained Q would
         // pull a cloned actor anywhere.
         let frozen = self.updates < self.config.critic_warmup_updates as u64;
         let args = PolicyArgs {
-            eps: &eps,
+            eps,
             alpha,
             smoothness: self.config.smoothness as f32,
             log_std_bounds: self.log_std_bounds(),
@@ -348,7 +424,7 @@ impl Sac {
             let (policy, critic) = if parallel {
                 let policy = || {
                     let out = policy_grads(pool_a, actor, qs, batch, args)?;
-                    let v_loss = value_step(pool_a, v, v_opt, &batch.obs, &out.soft_v, update)?;
+                    let v_loss = value_step(pool_a, (v, v_opt), &batch.obs, &out.soft_v, update, None)?;
                     Ok::<_, SacError>((out, v_loss))
                 };
                 let critic = || {
@@ -358,6 +434,9 @@ impl Sac {
                 mes_nn::join(policy, critic)
             } else {
                 let y = bootstrap(batch, gamma, &value_of(&mut self.pool, v_target, &batch.next_obs));
+                if let Some(t) = trace.as_deref_mut() {
+                    t.q_target = y.clone();
+                }
                 let out = policy_grads(&mut self.pool, actor, qs, batch, args);
                 (out.map(|out| (out, 0.0)), critic_grads(&mut self.pool, qs, batch, &y))
             };
@@ -365,6 +444,9 @@ impl Sac {
             stats.pi_loss = out.record(&mut stats);
             if !frozen {
                 self.expert_gradients(&mut out.grads);
+                if let Some(t) = trace.as_deref_mut() {
+                    t.actor_grads.clone_from(&out.grads);
+                }
                 self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
             }
             let grads = std::mem::take(&mut out.grads);
@@ -375,31 +457,36 @@ impl Sac {
                 give_back(&mut self.pool, grads);
                 Home::Main
             };
-            stats.q_loss = self.critic_apply(critic, q_home)?;
+            stats.q_loss = self.critic_apply(critic, q_home, trace.as_deref_mut())?;
             stats.v_loss = if parallel {
                 v_loss
             } else {
                 let (v, _) = self.v.as_mut().expect("value-net variant");
                 let v_opt = self.v_opt.as_mut().expect("value-net variant");
-                value_step(&mut self.pool, v, v_opt, &batch.obs, &out.soft_v, update)?
+                let record = trace.as_deref_mut().map(|t| &mut t.value_grads);
+                value_step(&mut self.pool, (v, v_opt), &batch.obs, &out.soft_v, update, record)?
             };
         } else {
             // The twin-Q variant updates the critics first, as stable-baselines3 does.
             let targets = self.q_targets.as_ref().expect("twin-Q variant");
-            let next_args = PolicyArgs { eps: &eps_next, ..args };
+            let next_args = PolicyArgs { eps: eps_next, ..args };
             let next_value = if parallel {
                 split::soft_q_of(&mut self.pool, &mut self.side, &self.actor, targets, &batch.next_obs, next_args)
             } else {
                 soft_q_of(&mut self.pool, &self.actor, targets, &batch.next_obs, next_args)
             };
             let y = bootstrap(batch, self.config.gamma as f32, &next_value);
+            if let Some(t) = trace.as_deref_mut() {
+                t.q_target = y.clone();
+            }
             let qs = (&self.q1, &self.q2);
             let critic = if parallel {
                 split::critic_grads(&mut self.side, qs, batch, &y)
             } else {
                 critic_grads(&mut self.pool, qs, batch, &y)
             };
-            stats.q_loss = self.critic_apply(critic, if parallel { Home::PerCritic } else { Home::Main })?;
+            let home = if parallel { Home::PerCritic } else { Home::Main };
+            stats.q_loss = self.critic_apply(critic, home, trace.as_deref_mut())?;
             let qs = (&self.q1, &self.q2);
             let mut out = if parallel {
                 split::policy_grads(&mut self.pool, &mut self.side, &self.actor, qs, batch, args)?
@@ -409,6 +496,9 @@ impl Sac {
             stats.pi_loss = out.record(&mut stats);
             if !frozen {
                 self.expert_gradients(&mut out.grads);
+                if let Some(t) = trace.as_deref_mut() {
+                    t.actor_grads.clone_from(&out.grads);
+                }
                 self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
             }
             give_back(&mut self.pool, out.grads);
@@ -417,6 +507,9 @@ impl Sac {
         // Temperature (eq. 4): d/d log(alpha) of -log(alpha) (log pi + H) is -(log pi + H).
         if !frozen {
             let grad = -(-stats.entropy + self.target_entropy());
+            if let Some(t) = trace {
+                t.log_alpha_grad = Some(grad as f32);
+            }
             self.alpha_opt.step(vec![&mut self.log_alpha], &[Tensor::scalar(grad as f32)])?;
         }
 
@@ -434,9 +527,17 @@ impl Sac {
 
     /// Steps both critics with their gradients, then returns the gradient
     /// buffers to the pools they came from; returns the loss.
-    fn critic_apply(&mut self, critic: Result<(f64, Vec<Tensor>), SacError>, home: Home) -> Result<f64, SacError> {
+    fn critic_apply(
+        &mut self,
+        critic: Result<(f64, Vec<Tensor>), SacError>,
+        home: Home,
+        trace: Option<&mut UpdateTrace>,
+    ) -> Result<f64, SacError> {
         let (loss, mut grads) = critic?;
         finite("q_loss", loss, self.updates)?;
+        if let Some(t) = trace {
+            t.critic_grads.clone_from(&grads);
+        }
         let params: Vec<&mut Tensor> = self.q1.params_mut().into_iter().chain(self.q2.params_mut()).collect();
         self.q_opt.step(params, &grads)?;
         match home {
@@ -469,179 +570,6 @@ fn give_back(pool: &mut TensorPool, grads: Vec<Tensor>) {
     for g in grads {
         pool.recycle(g);
     }
-}
-
-/// What the policy loss needs besides the networks and the batch.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct PolicyArgs<'t> {
-    pub eps: &'t Tensor,
-    pub alpha: f32,
-    pub smoothness: f32,
-    pub log_std_bounds: (f32, f32),
-    pub bc_weight: f32,
-    /// The update's number, for errors.
-    pub update: u64,
-}
-
-impl<'t> PolicyArgs<'t> {
-    /// The loss inputs, with the joint positions when the batch has them
-    /// and the stored actions when the behaviour term is on.
-    pub(crate) fn inputs<'a>(&self, g: &mut Graph<'a>, batch: &'a Batch) -> PolicyInputs<'t, f32> {
-        PolicyInputs {
-            eps: self.eps,
-            alpha: self.alpha,
-            smoothness: self.smoothness,
-            joint_pos: joint_pos_of(g, batch, self.eps.cols()),
-            log_std_bounds: self.log_std_bounds,
-            bc_weight: self.bc_weight,
-            bc_action: (self.bc_weight > 0.0).then(|| g.constant(&batch.act)),
-        }
-    }
-}
-
-/// The policy loss of eq. 6 with the smoothness term of eq. 5, evaluated.
-#[derive(Debug)]
-pub(crate) struct PolicyOut {
-    pub loss: f64,
-    /// The soft value `min Q - alpha log pi` of the samples (V's target).
-    pub soft_v: Tensor,
-    /// `-mean log pi(a|s)`.
-    pub entropy: f64,
-    pub smooth: Option<f64>,
-    /// The actor's gradients.
-    pub grads: Vec<Tensor>,
-}
-
-impl PolicyOut {
-    /// Writes the entropy and smoothness into `stats`; returns the loss.
-    fn record(&self, stats: &mut UpdateStats) -> f64 {
-        stats.entropy = self.entropy;
-        if let Some(sm) = self.smooth {
-            stats.smooth_loss = sm;
-        }
-        self.loss
-    }
-}
-
-/// `-mean log pi` of a `B x 1` column.
-pub(crate) fn entropy_of(log_prob: &Tensor) -> f64 {
-    -log_prob.data().iter().map(|&v| f64::from(v)).sum::<f64>() / log_prob.len() as f64
-}
-
-/// The joint positions as a tape input when the batch has them (eq. 5).
-pub(crate) fn joint_pos_of<'a>(g: &mut Graph<'a>, batch: &'a Batch, act_dim: usize) -> Option<Var> {
-    (batch.joint_pos.cols() == act_dim).then(|| g.constant(&batch.joint_pos))
-}
-
-/// `y = r + gamma (1 - done) V'(s')`.
-fn bootstrap(batch: &Batch, gamma: f32, next_value: &Tensor) -> Tensor {
-    Tensor::from_fn(batch.obs.rows(), 1, |r, _| {
-        batch.reward.get(r, 0) + gamma * (1.0 - batch.done.get(r, 0)) * next_value.get(r, 0)
-    })
-}
-
-/// The gradients of twin-Q regression towards `y` (eq. 8) and its loss, on one tape.
-fn critic_grads(
-    pool: &mut TensorPool,
-    (q1, q2): (&Mlp, &Mlp),
-    batch: &Batch,
-    y: &Tensor,
-) -> Result<(f64, Vec<Tensor>), SacError> {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let (p1, p2) = (g.params(q1.params()), g.params(q2.params()));
-    let (s, a, yv) = (g.constant(&batch.obs), g.constant(&batch.act), g.constant(y));
-    let loss = critic_loss(&mut g, (q1, q2), (&p1, &p2), s, a, yv);
-    let out = g.backward(loss).map(|()| {
-        let all: Vec<Var> = p1.iter().chain(&p2).copied().collect();
-        (f64::from(g.value(loss).item()), g.take_grads(&all))
-    });
-    *pool = g.into_pool();
-    out.map_err(SacError::from)
-}
-
-/// V regression towards `min Q(s, a~pi) - alpha log pi` (eq. 9); returns the loss.
-fn value_step(
-    pool: &mut TensorPool,
-    v: &mut Mlp,
-    opt: &mut Adam,
-    obs: &Tensor,
-    target: &Tensor,
-    update: u64,
-) -> Result<f64, SacError> {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let p = g.params(v.params());
-    let (x, t) = (g.constant(obs), g.constant(target));
-    let loss_var = value_loss(&mut g, v, &p, x, t);
-    g.backward(loss_var)?;
-    let loss = f64::from(g.value(loss_var).item());
-    let grads = g.take_grads(&p);
-    *pool = g.into_pool();
-    finite("v_loss", loss, update)?;
-    opt.step(v.params_mut(), &grads)?;
-    give_back(pool, grads);
-    Ok(loss)
-}
-
-/// The policy loss and the actor's gradients, on one tape.
-fn policy_grads(
-    pool: &mut TensorPool,
-    actor: &PolicyNet,
-    (q1, q2): (&Mlp, &Mlp),
-    batch: &Batch,
-    args: PolicyArgs<'_>,
-) -> Result<PolicyOut, SacError> {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let pa = g.params(actor.params());
-    let x = g.constant(&batch.obs);
-    let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
-    let inputs = args.inputs(&mut g, batch);
-    let pl = policy_loss(&mut g, (actor, &pa), (q1, q2), (&p1, &p2), x, inputs);
-    let out = g.backward(pl.loss).map_err(SacError::from).and_then(|()| {
-        let loss = finite("pi_loss", f64::from(g.value(pl.loss).item()), args.update)?;
-        Ok(PolicyOut {
-            loss,
-            soft_v: g.value(pl.per_sample).map(|v| -v),
-            entropy: entropy_of(g.value(pl.log_prob)),
-            smooth: pl.smooth.map(|sm| f64::from(g.value(sm).item())),
-            grads: g.take_grads(&pa),
-        })
-    });
-    *pool = g.into_pool();
-    out
-}
-
-/// `V(obs)` of a frozen value network.
-fn value_of(pool: &mut TensorPool, v: &Mlp, obs: &Tensor) -> Tensor {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let p = g.constants(v.params());
-    let x = g.constant(obs);
-    let out = v.forward(&mut g, &p, x);
-    let value = g.value(out).clone();
-    *pool = g.into_pool();
-    value
-}
-
-/// `min_j Q'_j(s', a') - alpha log pi(a'|s')` with `a' ~ pi(s')` (twin-Q target).
-fn soft_q_of(
-    pool: &mut TensorPool,
-    actor: &PolicyNet,
-    (t1, t2): &(Mlp, Mlp),
-    obs: &Tensor,
-    args: PolicyArgs<'_>,
-) -> Tensor {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let pa = g.constants(actor.params());
-    let x = g.constant(obs);
-    let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
-    let sa = g.concat(&[x, s.action]);
-    let (p1, p2) = (g.constants(t1.params()), g.constants(t2.params()));
-    let (q1, q2) = twin_q(&mut g, (t1, t2), (&p1, &p2), sa);
-    let q = g.minimum(q1, q2);
-    let ent = g.scale(s.log_prob, args.alpha);
-    let soft = g.sub(q, ent);
-    let value = g.value(soft).clone();
-    *pool = g.into_pool();
-    value
 }
 
 #[cfg(test)]

@@ -59,14 +59,32 @@ fn adam_tensors<'a>(prefix: &str, state: &'a AdamState, out: &mut Vec<(String, &
     }
 }
 
-fn adam_restore(prefix: &str, like: &AdamState, step: u64, file: &mut NamedTensors) -> Result<AdamState, SacError> {
+fn adam_restore(
+    prefix: &str,
+    like: &AdamState,
+    step: u64,
+    file: &mut NamedTensors,
+    path: &Path,
+) -> Result<AdamState, SacError> {
     let mut m = Vec::new();
     let mut v = Vec::new();
     for (i, t) in like.m.iter().enumerate() {
-        m.push(file.take(&format!("{prefix}.m.{i}"), t.rows(), t.cols())?);
-        v.push(file.take(&format!("{prefix}.v.{i}"), t.rows(), t.cols())?);
+        let (mi, vi) = (format!("{prefix}.m.{i}"), format!("{prefix}.v.{i}"));
+        m.push(finite(file.take(&mi, t.rows(), t.cols())?, &mi, path)?);
+        let second = finite(file.take(&vi, t.rows(), t.cols())?, &vi, path)?;
+        // A negative second moment would make Adam's step a NaN.
+        if second.data().iter().any(|&x| x < 0.0) {
+            return Err(bad(path, format!("tensor `{vi}` (a second moment) holds a negative value")));
+        }
+        v.push(second);
     }
     Ok(AdamState { step, m, v })
+}
+
+/// `t`, or an error naming the file and tensor if it holds a NaN or an
+/// infinity (which would poison the first update, not fail at load).
+pub(crate) fn finite(t: mes_nn::Tensor, name: &str, path: &Path) -> Result<mes_nn::Tensor, SacError> {
+    if t.is_finite() { Ok(t) } else { Err(bad(path, format!("tensor `{name}` holds a non-finite value"))) }
 }
 
 /// Writes a checkpoint of `t` under `dir` (usually `OUT/checkpoints`).
@@ -214,7 +232,23 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
     let state: State = serde_json::from_slice(&read(&state_path)?).map_err(|e| bad(&state_path, e.to_string()))?;
     let sac = &mut t.sac;
     if state.actor_kind != sac.actor.kind() {
-        return Err(bad(&ck, format!("actor is `{}`, the config wants `{}`", state.actor_kind, sac.actor.kind())));
+        return Err(bad(
+            &state_path,
+            format!("`actor_kind` = {:?}, the run's actor is `{}`", state.actor_kind, sac.actor.kind()),
+        ));
+    }
+    if let Some([len, pos, capacity]) = state.replay {
+        // What the replay file must hold is read from here: check it first.
+        let configured = sac.config.buffer_size;
+        if capacity != configured || len > capacity || pos >= capacity || (len < capacity && pos != len) {
+            return Err(bad(
+                &state_path,
+                format!(
+                    "`replay` = [{len}, {pos}, {capacity}] (length, position, capacity): needs length <= capacity = \
+                     sac.buffer_size ({configured}), position < capacity, and position = length until full"
+                ),
+            ));
+        }
     }
     let actor = PolicyNet::load(&state.actor_kind, &ck.join("actor.safetensors"))?;
     let same_shapes = actor.param_names() == sac.actor.param_names()
@@ -245,15 +279,15 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
     let step = |optim: &NamedTensors, key: &str| -> Result<u64, SacError> {
         optim.meta(key)?.parse().map_err(|_| bad(&optim_path, format!("`{key}` is not a count")))
     };
-    sac.log_alpha = optim.take("log_alpha", 1, 1)?;
-    let s = adam_restore("actor", sac.actor_opt.state(), step(&optim, "actor_step")?, &mut optim)?;
+    sac.log_alpha = finite(optim.take("log_alpha", 1, 1)?, "log_alpha", &optim_path)?;
+    let s = adam_restore("actor", sac.actor_opt.state(), step(&optim, "actor_step")?, &mut optim, &optim_path)?;
     sac.actor_opt.set_state(s)?;
-    let s = adam_restore("q", sac.q_opt.state(), step(&optim, "q_step")?, &mut optim)?;
+    let s = adam_restore("q", sac.q_opt.state(), step(&optim, "q_step")?, &mut optim, &optim_path)?;
     sac.q_opt.set_state(s)?;
-    let s = adam_restore("alpha", sac.alpha_opt.state(), step(&optim, "alpha_step")?, &mut optim)?;
+    let s = adam_restore("alpha", sac.alpha_opt.state(), step(&optim, "alpha_step")?, &mut optim, &optim_path)?;
     sac.alpha_opt.set_state(s)?;
     if let Some(o) = &mut sac.v_opt {
-        let s = adam_restore("v", o.state(), step(&optim, "v_step")?, &mut optim)?;
+        let s = adam_restore("v", o.state(), step(&optim, "v_step")?, &mut optim, &optim_path)?;
         o.set_state(s)?;
     }
     sac.updates = state.updates;
@@ -262,6 +296,9 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
         let mut file = tensors_from_bytes(&read(&path)?, &path)?;
         let dims = (sac.obs_dim, sac.act_dim, t.replay.joint_pos_dim());
         t.replay = ReplayBuffer::from_tensors(&mut file, meta, dims)?;
+        if !t.replay.is_finite() {
+            return Err(bad(&path, "a stored transition holds a non-finite value"));
+        }
     }
     let seed = unhex(&state.rng_seed).ok_or_else(|| bad(&state_path, "rng_seed is not 64 hex digits"))?;
     let word_pos: u128 = state.rng_word_pos.parse().map_err(|_| bad(&state_path, "rng_word_pos is not a number"))?;

@@ -5,6 +5,9 @@
 //!   Polyak-averaged target (eqs. 8-9, [`Variant::ValueNet`]) or twin target Q
 //!   ([`Variant::TwinQ`]), automatic temperature (eq. 4) and the smoothness
 //!   loss (eq. 5).
+//! - [`Sac::update_with_noise`]: one update with its noise given, recording
+//!   its gradients in an [`UpdateTrace`] (the update-by-update check against
+//!   stable-baselines3, `examples/sb3_crosscheck.rs`).
 //! - [`ReplayBuffer`], [`Trainer`] (epochs, warm-up, evaluation, logs,
 //!   checkpoints that resume bit-identically).
 //! - [`Sac::behaviour_clone`]: a warm start of the actor from
@@ -27,7 +30,7 @@ mod replay;
 mod synthesis;
 mod trainer;
 
-pub use agent::{Sac, UpdateStats};
+pub use agent::{Sac, UpdateStats, UpdateTrace};
 pub use bc::{CloneConfig, CloneLoss, clone_loss};
 pub use config::{ActorKind, SacConfig, TrainConfig, Variant, WarmupActions};
 pub use discriminator::{Discriminator, DiscriminatorConfig, DiversityHook, discriminator_loss};

@@ -144,6 +144,13 @@ impl ReplayBuffer {
         (tensors, [self.len, self.pos, self.capacity])
     }
 
+    /// Every stored value is finite (a restored file is checked with this).
+    pub fn is_finite(&self) -> bool {
+        [&self.obs, &self.act, &self.reward, &self.next_obs, &self.done, &self.joint_pos]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
+    }
+
     /// Restores a buffer saved by [`ReplayBuffer::to_tensors`].
     pub fn from_tensors(
         file: &mut NamedTensors,

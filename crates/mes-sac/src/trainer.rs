@@ -213,8 +213,14 @@ impl Trainer {
         let total = self.train.epochs;
         let bar = if self.train.progress { ProgressBar::new(total as u64) } else { ProgressBar::hidden() };
         bar.set_style(
-            ProgressStyle::with_template("{bar:30} epoch {pos}/{len} {msg} [{elapsed_precise}]").expect("template"),
+            ProgressStyle::with_template("{prefix} {bar:30} epoch {pos}/{len} {msg} [{elapsed_precise}, {eta} left]")
+                .expect("template"),
         );
+        // Which run this is: the last two parts of its directory
+        // (`experts/trot`, `pipeline-quick/stage2`, `runs/pendulum-s0`).
+        let parts: Vec<_> = self.out.components().rev().take(2).collect();
+        let label: std::path::PathBuf = parts.into_iter().rev().collect();
+        bar.set_prefix(label.display().to_string());
         bar.set_position(self.progress.epoch as u64);
         let mut last = None;
         while self.progress.epoch < total {

@@ -64,7 +64,8 @@ pub use model::{JointSpec, QuadrupedModel};
 pub use push::PushConfig;
 pub use randomisation::{DynamicsSample, Randomisation};
 pub use recording::{
-    Geometry, PushRecord, RECORDING_FORMAT, RECORDING_VERSION, Recorder, Recording, SeriesRecord, ShapeRecord, ShapeRole,
+    Geometry, PushRecord, RECORDING_FORMAT, RECORDING_VERSION, Recorder, Recording, SeriesRecord, ShapeRecord,
+    ShapeRole,
 };
 pub use reference::{Reference, ReferenceFrame};
 pub use rollout::{PlaySummary, play, play_observed};

@@ -4,6 +4,7 @@
 //! accepted must be usable. `MES_FUZZ_CASES` sets the cases per parser
 //! (CI: a few thousand; docs/RELIABILITY.md records a 100k run).
 
+mod checkpoint;
 mod mutate;
 mod nn;
 mod pipeline;

@@ -120,6 +120,7 @@ fn evaluate_reads_a_shipped_expert_and_ignores_the_thread_count() {
         fault: None,
         scene: crate::evaluate::SceneArg::Flat,
         threads,
+        output: Default::default(),
     };
     let bar = ProgressBar::hidden();
     let one = evaluate(&args(1, 2), &bar).unwrap();

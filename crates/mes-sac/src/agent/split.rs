@@ -11,21 +11,11 @@ use std::cell::OnceCell;
 
 use mes_nn::{Graph, Mlp, Module, Network, Tensor, TensorPool, Var};
 
+use super::tapes::value_of;
 use super::{PolicyArgs, PolicyOut, entropy_of, finite};
 use crate::losses::{critic_first, critic_rest, half_mse, policy_tail};
 use crate::policy::{PolicyNet, Sample, sample};
 use crate::{Batch, SacError};
-
-/// `net(x)` of a frozen network on its own tape.
-fn frozen_forward(pool: &mut TensorPool, net: &Mlp, x: &Tensor) -> Tensor {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let p = g.constants(net.params());
-    let xv = g.constant(x);
-    let out = net.forward(&mut g, &p, xv);
-    let value = g.value(out).clone();
-    *pool = g.into_pool();
-    value
-}
 
 /// `super::soft_q_of` with the two target critics on two threads.
 pub(super) fn soft_q_of(
@@ -42,7 +32,7 @@ pub(super) fn soft_q_of(
     let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
     let sa = g.concat(&[x, s.action]);
     let sa_value = g.value(sa);
-    let (q1, q2) = mes_nn::join(|| frozen_forward(pool_a, t1, sa_value), || frozen_forward(pool_b, t2, sa_value));
+    let (q1, q2) = mes_nn::join(|| value_of(pool_a, t1, sa_value), || value_of(pool_b, t2, sa_value));
     let (q1, q2) = (g.input(q1), g.input(q2));
     let q = g.minimum(q1, q2);
     let ent = g.scale(s.log_prob, args.alpha);

@@ -95,3 +95,93 @@ fn the_tape_pools_stay_bounded_over_many_updates() {
     );
     assert!(sac.pool.len() > 100, "the main pool should have reached its cap here: {}", sac.pool.len());
 }
+
+/// The noise `Sac::update` draws: `eps` at the observations, then `eps_next`.
+fn draw_noise(rows: usize, rng: &mut mes_nn::Rng) -> (Tensor, Tensor) {
+    (super::normal(rows, ACT, rng), super::normal(rows, ACT, rng))
+}
+
+/// `update_with_noise` with the noise `update` would have drawn gives
+/// `update`'s result bit for bit, traced or not, on one thread or two.
+#[test]
+fn update_with_given_noise_is_update() {
+    for variant in [Variant::ValueNet, Variant::TwinQ] {
+        let config = SacConfig { variant, hidden: vec![32, 32], ..SacConfig::default() };
+        let b = batch(0);
+        let fresh = || {
+            let mut rng = seeded_rng(5);
+            (Sac::new(config.clone(), OBS, ACT, &mut rng).unwrap(), rng)
+        };
+        let (mut drawn, mut rng_a) = fresh();
+        let (mut given, mut rng_b) = fresh();
+        let (mut traced, mut rng_c) = fresh();
+        traced.threads = 2;
+        for _ in 0..3 {
+            let a = drawn.update(&b, &mut rng_a).unwrap();
+            let (eps, eps_next) = draw_noise(BATCH, &mut rng_b);
+            let g = given.update_with_noise(&b, &eps, &eps_next, None).unwrap();
+            let (eps, eps_next) = draw_noise(BATCH, &mut rng_c);
+            let mut trace = super::UpdateTrace::default();
+            let t = traced.update_with_noise(&b, &eps, &eps_next, Some(&mut trace)).unwrap();
+            assert_eq!(format!("{a:?}"), format!("{g:?}"), "{variant:?}");
+            assert_eq!(format!("{a:?}"), format!("{t:?}"), "{variant:?}");
+        }
+        assert_eq!(fingerprint(&drawn), fingerprint(&given), "{variant:?}");
+        assert_eq!(fingerprint(&drawn), fingerprint(&traced), "{variant:?}");
+    }
+}
+
+fn critic_params(s: &Sac) -> Vec<&Tensor> {
+    s.q1.params().into_iter().chain(s.q2.params()).collect()
+}
+
+/// The trace holds the gradients the optimisers stepped with: Adam's first
+/// step from zero moments moves each weight by `lr g / (|g| + eps)`.
+#[test]
+fn the_trace_holds_the_gradients_of_the_first_adam_step() {
+    for variant in [Variant::ValueNet, Variant::TwinQ] {
+        let config = SacConfig { variant, hidden: vec![32, 32], ..SacConfig::default() };
+        let mut rng = seeded_rng(7);
+        let mut sac = Sac::new(config, OBS, ACT, &mut rng).unwrap();
+        let before = sac.clone();
+        let (eps, eps_next) = draw_noise(BATCH, &mut rng);
+        let mut trace = super::UpdateTrace::default();
+        let stats = sac.update_with_noise(&batch(0), &eps, &eps_next, Some(&mut trace)).unwrap();
+        assert_eq!(trace.q_target.shape(), (BATCH, 1));
+        let lr = 3e-4f64;
+        let step_matches = |what: &str, old: Vec<&Tensor>, new: Vec<&Tensor>, grads: &[Tensor]| {
+            assert_eq!(grads.len(), old.len(), "{variant:?} {what}: one gradient per parameter tensor");
+            for ((o, n), g) in old.iter().zip(&new).zip(grads) {
+                for ((&o, &n), &g) in o.data().iter().zip(n.data()).zip(g.data()) {
+                    let g = f64::from(g);
+                    let expected = f64::from(o) - lr * g / (g.abs() + 1e-8);
+                    assert!((f64::from(n) - expected).abs() < 1e-7, "{variant:?} {what}: {n} vs {expected}");
+                }
+            }
+        };
+        step_matches("critics", critic_params(&before), critic_params(&sac), &trace.critic_grads);
+        step_matches("actor", before.actor.params(), sac.actor.params(), &trace.actor_grads);
+        if variant == Variant::ValueNet {
+            let v = |s| Sac::value_net(s).unwrap().params();
+            step_matches("V", v(&before), v(&sac), &trace.value_grads);
+        } else {
+            assert!(trace.value_grads.is_empty());
+        }
+        let g = trace.log_alpha_grad.expect("the temperature was stepped");
+        assert!((f64::from(g) - (stats.entropy + ACT as f64)).abs() < 1e-5, "{g} vs {}", stats.entropy);
+        let a = Tensor::scalar(g);
+        step_matches("log alpha", vec![&before.log_alpha], vec![&sac.log_alpha], &[a]);
+    }
+}
+
+#[test]
+fn update_noise_of_the_wrong_shape_is_an_error() {
+    let mut rng = seeded_rng(1);
+    let config = SacConfig { variant: Variant::TwinQ, hidden: vec![8], ..SacConfig::default() };
+    let mut sac = Sac::new(config, OBS, ACT, &mut rng).unwrap();
+    let (eps, _) = draw_noise(BATCH, &mut rng);
+    let short = Tensor::zeros(BATCH - 1, ACT);
+    let err = sac.update_with_noise(&batch(0), &eps, &short, None).unwrap_err().to_string();
+    assert!(err.contains("eps_next"), "{err}");
+    assert_eq!(sac.updates(), 0);
+}
