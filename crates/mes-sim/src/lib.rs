@@ -38,6 +38,7 @@ mod action_map;
 mod baseline_trot;
 pub mod catalogue;
 mod config;
+pub mod dual_arm;
 mod env;
 mod error;
 mod faults;

@@ -76,20 +76,8 @@ impl QuadrupedModel {
 
     /// Parses `text`; `path` names the source in errors.
     pub fn from_urdf_str(text: &str, path: &Path) -> Result<Self, SimError> {
-        let urdf_err = |message: String| SimError::Urdf { path: path.into(), message };
         let model_err = |message: String| SimError::Model { path: path.into(), message };
-        // Parse with urdf-rs first so syntax errors read as such; the loader panics on none of them then.
-        let parsed = urdf_rs::read_from_string(text).map_err(|e| urdf_err(explain_xml_error(text, e.to_string())))?;
-        // A non-finite or non-positive size reaches rapier as is: refuse it here, by name.
-        check_numbers(&parsed).map_err(model_err)?;
-        // rapier3d-urdf panics on a joint naming a link that does not exist.
-        for joint in &parsed.joints {
-            for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
-                if !parsed.links.iter().any(|l| &l.name == link) {
-                    return Err(urdf_err(format!("joint `{}`: {role} link `{link}` does not exist", joint.name)));
-                }
-            }
-        }
+        let parsed = parse_checked(text, path)?;
         let options = UrdfLoaderOptions {
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..UrdfLoaderOptions::default()
@@ -292,6 +280,25 @@ impl QuadrupedModel {
 /// The message for a URDF that urdf-rs refused. Its XML parser says only
 /// "No elements found" for a file cut short, so the text is scanned for the
 /// first construct left open (or closed out of turn) and that is named.
+/// Parses a URDF with urdf-rs and checks what rapier3d-urdf would take on
+/// trust: every number finite and every size positive, every joint's links
+/// present (the loader panics on a missing one). Shared by every robot.
+pub(crate) fn parse_checked(text: &str, path: &Path) -> Result<urdf_rs::Robot, SimError> {
+    let urdf_err = |message: String| SimError::Urdf { path: path.into(), message };
+    // Parse with urdf-rs first so syntax errors read as such; the loader panics on none of them then.
+    let parsed = urdf_rs::read_from_string(text).map_err(|e| urdf_err(explain_xml_error(text, e.to_string())))?;
+    // A non-finite or non-positive size reaches rapier as is: refuse it here, by name.
+    check_numbers(&parsed).map_err(|message| SimError::Model { path: path.into(), message })?;
+    for joint in &parsed.joints {
+        for (role, link) in [("parent", &joint.parent.link), ("child", &joint.child.link)] {
+            if !parsed.links.iter().any(|l| &l.name == link) {
+                return Err(urdf_err(format!("joint `{}`: {role} link `{link}` does not exist", joint.name)));
+            }
+        }
+    }
+    Ok(parsed)
+}
+
 fn explain_xml_error(text: &str, parser: String) -> String {
     if text.trim().is_empty() {
         return "the file is empty".into();

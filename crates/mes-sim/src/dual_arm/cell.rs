@@ -1,0 +1,315 @@
+//! The dual-arm cell (section 5.3.2): two arms of Panda proportions facing
+//! each other across a table, a wall on the table, and a box lying flat
+//! against the wall with its graspable faces (top and bottom, 5 cm apart)
+//! out of the gripper's reach. One rapier world; the arms are multibody
+//! chains on fixed bases, driven by joint torques.
+//!
+//! The arms carry no gravity: the Panda's controller compensates its own
+//! weight and the torque interface commands what comes on top of that (the
+//! box's weight still loads the arm holding it).
+
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use serde::{Deserialize, Serialize};
+
+use super::arm::{ARM_JOINTS, ArmModel};
+use crate::SimError;
+
+/// Collision groups: arms, the fixed scene (table, wall), the object.
+const ARM: Group = Group::GROUP_1;
+const FIXED: Group = Group::GROUP_2;
+const OBJECT: Group = Group::GROUP_3;
+
+/// Sizes, masses and frictions of the cell, from TOML. Lengths in m, the
+/// table top at z = 0, the arms' bases on it at x = -`arm_spacing` / 2
+/// (pregrasp arm, facing +x) and +`arm_spacing` / 2 (grasp arm, facing -x).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CellConfig {
+    /// Distance between the two arms' bases, m (typically 0.9).
+    pub arm_spacing: f64,
+    /// The wall: along x, its face towards the arms at y = `wall_y`, m
+    /// (0.30); `wall_height` m tall (0.2).
+    pub wall_y: f64,
+    pub wall_height: f64,
+    /// Box edge lengths along x, y (towards the wall) and z, m (0.20,
+    /// 0.12, 0.05: the 5 cm thickness is the only width the 8 cm gripper
+    /// stroke spans).
+    pub box_size: [f64; 3],
+    /// Box mass, kg (0.3; randomised 0.2 to 0.5).
+    pub box_mass: f64,
+    /// Box start along the wall, x of its centre, m (0).
+    pub box_x: f64,
+    /// Coulomb friction of the box with the table, the fingers and the end
+    /// effector (0.6); of the wall (0.3, so the box slides along it).
+    pub friction: f64,
+    pub wall_friction: f64,
+    /// Physics substeps per 400 Hz step (rapier's `num_solver_iterations`).
+    pub substeps: usize,
+}
+
+impl Default for CellConfig {
+    fn default() -> Self {
+        Self {
+            arm_spacing: 0.9,
+            wall_y: 0.30,
+            wall_height: 0.20,
+            box_size: [0.20, 0.12, 0.05],
+            box_mass: 0.3,
+            box_x: 0.0,
+            friction: 0.6,
+            wall_friction: 0.3,
+            substeps: 4,
+        }
+    }
+}
+
+impl CellConfig {
+    pub fn validate(&self) -> Result<(), SimError> {
+        let pos = |f: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && v > lo && v <= hi {
+                Ok(())
+            } else {
+                Err(SimError::config(f, v, format!("must be in ({lo}, {hi}]")))
+            }
+        };
+        pos("cell.arm_spacing", self.arm_spacing, 0.3, 2.0)?;
+        pos("cell.wall_y", self.wall_y, 0.05, 0.8)?;
+        pos("cell.wall_height", self.wall_height, 0.01, 1.0)?;
+        for (i, &s) in self.box_size.iter().enumerate() {
+            pos(&format!("cell.box_size[{i}]"), s, 0.005, 0.5)?;
+        }
+        pos("cell.box_mass", self.box_mass, 0.0, 10.0)?;
+        pos("cell.friction", self.friction, 0.0, 2.0)?;
+        pos("cell.wall_friction", self.wall_friction, -1e-12, 2.0)?;
+        if !(self.box_x.is_finite() && self.box_x.abs() <= 0.3) {
+            return Err(SimError::config("cell.box_x", self.box_x, "must be in [-0.3, 0.3] m"));
+        }
+        if !(1..=20).contains(&self.substeps) {
+            return Err(SimError::config("cell.substeps", self.substeps, "must be in [1, 20]"));
+        }
+        Ok(())
+    }
+}
+
+/// One arm in the world: its bodies and the multibody links of its joints.
+#[derive(Debug)]
+struct ArmRt {
+    /// Each movable joint (7 arm joints, then fingers): multibody joint
+    /// handle, parent and child body, axis in the child frame, prismatic.
+    joints: Vec<(MultibodyJointHandle, RigidBodyHandle, RigidBodyHandle, Vector, bool)>,
+    /// The flange body (link 7) and the arm's base pose in the world.
+    flange: RigidBodyHandle,
+    base: Pose,
+    colliders: Vec<ColliderHandle>,
+}
+
+/// The world of the cell.
+pub struct Cell {
+    pw: PhysicsWorld,
+    arms: [ArmRt; 2],
+    object: RigidBodyHandle,
+    dt: f64,
+}
+
+impl std::fmt::Debug for Cell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Cell").field("dt", &self.dt).finish_non_exhaustive()
+    }
+}
+
+/// Which arm: the one that tilts the box, or the one with the gripper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Pregrasp = 0,
+    Grasp = 1,
+}
+
+impl Cell {
+    /// Builds the cell with both arms at `q = 0` (call [`Cell::set_arm`]).
+    /// `dt` is the physics step, s (1/400).
+    pub fn new(pregrasp: &ArmModel, grasp: &ArmModel, config: &CellConfig, dt: f64) -> Result<Self, SimError> {
+        config.validate()?;
+        let mut pw = PhysicsWorld { gravity: Vector::new(0.0, 0.0, -9.81), ..PhysicsWorld::default() };
+        pw.integration_parameters.dt = dt as Real;
+        pw.integration_parameters.num_solver_iterations = config.substeps;
+        let fixed = |b: ColliderBuilder, x: f64, y: f64, z: f64, mu: f64| {
+            b.translation(Vector::new(x as Real, y as Real, z as Real))
+                .friction(mu as Real)
+                .collision_groups(InteractionGroups::new(FIXED, ARM | OBJECT, InteractionTestMode::And))
+        };
+        pw.colliders.insert(fixed(ColliderBuilder::cuboid(0.9, 0.6, 0.025), 0.0, 0.0, -0.025, config.friction));
+        let wall_half = [0.25, 0.02, config.wall_height / 2.0];
+        pw.colliders.insert(fixed(
+            ColliderBuilder::cuboid(wall_half[0] as Real, wall_half[1] as Real, wall_half[2] as Real),
+            0.0,
+            config.wall_y + wall_half[1],
+            wall_half[2],
+            config.wall_friction,
+        ));
+        let [bx, by, bz] = config.box_size.map(|s| (s / 2.0) as Real);
+        let object = pw.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vector::new(config.box_x as Real, config.wall_y as Real - by, bz))
+                .can_sleep(false),
+        );
+        let volume = (8.0 * bx * by * bz) as f64;
+        pw.colliders.insert_with_parent(
+            ColliderBuilder::cuboid(bx, by, bz)
+                .density((config.box_mass / volume) as Real)
+                .friction(config.friction as Real)
+                .collision_groups(InteractionGroups::new(OBJECT, ARM | FIXED, InteractionTestMode::And)),
+            object,
+            &mut pw.bodies,
+        );
+        let half = (config.arm_spacing / 2.0) as Real;
+        let bases = [
+            Pose::from_parts(Vector::new(-half, 0.0, 0.0), Rotation::IDENTITY),
+            Pose::from_parts(Vector::new(half, 0.0, 0.0), Rotation::from_rotation_z(std::f32::consts::PI)),
+        ];
+        let arms = [(pregrasp, bases[0]), (grasp, bases[1])].map(|(m, base)| insert_arm(&mut pw, m, base, config));
+        let [a, b] = arms;
+        Ok(Self { pw, arms: [a?, b?], object, dt })
+    }
+
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    pub fn step(&mut self) {
+        self.pw.step();
+    }
+
+    /// Joint positions and velocities of one arm's movable joints (arm
+    /// joints rad, rad/s; fingers m, m/s).
+    pub fn arm_state(&self, side: Side, q: &mut [f64], qdot: &mut [f64]) {
+        for (i, &(h, ..)) in self.arms[side as usize].joints.iter().enumerate() {
+            let (mb, link_id) = self.pw.multibody_joints.get(h).expect("live joint");
+            let link = mb.link(link_id).expect("link of a live joint");
+            let prismatic = self.arms[side as usize].joints[i].4;
+            q[i] = link.joint().coords()[if prismatic { 0 } else { 3 }] as f64;
+            qdot[i] = mb.generalized_velocity()[link.assembly_id()] as f64;
+        }
+    }
+
+    /// Sets joint torques (N m) and finger forces (N) for the next step, as
+    /// equal and opposite body torques or forces along the joint axis.
+    pub fn apply(&mut self, side: Side, tau: &[f64]) {
+        let arm = &self.arms[side as usize];
+        // User forces persist across steps: clear this arm's first.
+        for &(_, parent, child, ..) in &arm.joints {
+            for b in [parent, child] {
+                self.pw.bodies[b].reset_torques(true);
+                self.pw.bodies[b].reset_forces(true);
+            }
+        }
+        for (&(_, parent, child, axis, prismatic), &t) in arm.joints.iter().zip(tau) {
+            let w = self.pw.bodies[child].position().rotation * axis * t as Real;
+            if prismatic {
+                self.pw.bodies[child].add_force(w, true);
+                self.pw.bodies[parent].add_force(-w, true);
+            } else {
+                self.pw.bodies[child].add_torque(w, true);
+                self.pw.bodies[parent].add_torque(-w, true);
+            }
+        }
+    }
+
+    /// Puts one arm at joint positions `q` (arm joints, then fingers) at rest.
+    pub fn set_arm(&mut self, side: Side, q: &[f64]) {
+        let arm = &self.arms[side as usize];
+        let (first, _) = self.pw.multibody_joints.get(arm.joints[0].0).expect("live joint");
+        let ndofs = first.ndofs();
+        let mut disp = vec![0.0; ndofs];
+        for (&(h, _, _, _, prismatic), &x) in arm.joints.iter().zip(q) {
+            let (mb, link_id) = self.pw.multibody_joints.get(h).expect("live joint");
+            let link = mb.link(link_id).expect("link");
+            disp[link.assembly_id()] = x as Real - link.joint().coords()[if prismatic { 0 } else { 3 }];
+        }
+        let h = arm.joints[0].0;
+        let (mb, _) = self.pw.multibody_joints.get_mut(h).expect("live joint");
+        mb.apply_displacements(&disp);
+        mb.generalized_velocity_mut().fill(0.0);
+        // The root is the fixed base body: keep its pose.
+        mb.forward_kinematics(&self.pw.bodies, true);
+        mb.update_rigid_bodies(&mut self.pw.bodies, true);
+    }
+
+    /// The flange (link 7) pose of an arm in the world.
+    pub fn flange_pose(&self, side: Side) -> Pose {
+        *self.pw.bodies[self.arms[side as usize].flange].position()
+    }
+
+    /// The arm's base pose in the world.
+    pub fn base_pose(&self, side: Side) -> Pose {
+        self.arms[side as usize].base
+    }
+
+    /// The box's pose in the world.
+    pub fn object_pose(&self) -> Pose {
+        *self.pw.bodies[self.object].position()
+    }
+
+    /// The box's pitch: the angle between its z axis and the world's, rad.
+    pub fn object_pitch(&self) -> f64 {
+        let z = self.object_pose().rotation * Vector::Z;
+        (z.z as f64).clamp(-1.0, 1.0).acos()
+    }
+
+    /// Any non-finite or runaway body state.
+    pub fn exploded(&self) -> bool {
+        self.pw.bodies.iter().any(|(_, b)| {
+            let t = b.position().translation;
+            !(t.is_finite() && t.length() < 10.0 && b.linvel().is_finite() && b.linvel().length() < 50.0)
+        })
+    }
+
+    /// The colliders of one arm, for contact queries.
+    pub fn arm_colliders(&self, side: Side) -> &[ColliderHandle] {
+        &self.arms[side as usize].colliders
+    }
+
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.pw
+    }
+
+    pub fn object(&self) -> RigidBodyHandle {
+        self.object
+    }
+}
+
+fn insert_arm(pw: &mut PhysicsWorld, model: &ArmModel, base: Pose, config: &CellConfig) -> Result<ArmRt, SimError> {
+    let options = UrdfLoaderOptions {
+        make_roots_fixed: true,
+        shift: base,
+        rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false).gravity_scale(0.0),
+        collider_blueprint: ColliderBuilder::default()
+            .density(0.0)
+            .friction(config.friction as Real)
+            .collision_groups(InteractionGroups::new(ARM, FIXED | OBJECT, InteractionTestMode::And)),
+        ..UrdfLoaderOptions::default()
+    };
+    let robot = UrdfRobot::from_robot(model.urdf(), options, std::path::Path::new("."));
+    let handles = robot.insert_using_multibody_joints(
+        &mut pw.bodies,
+        &mut pw.colliders,
+        &mut pw.multibody_joints,
+        UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+    );
+    let urdf = model.urdf();
+    let movable: Vec<&super::arm::ArmJoint> =
+        model.joints().iter().chain(model.fingers().into_iter().flatten()).collect();
+    let mut joints = Vec::new();
+    for j in movable {
+        let k = urdf.joints.iter().position(|u| u.name == j.name).expect("the model read this joint");
+        let h = handles.joints[k].joint.ok_or_else(|| SimError::Model {
+            path: model.path().into(),
+            message: format!("joint `{}` was not inserted as a multibody joint", j.name),
+        })?;
+        let axis = Vector::new(j.axis.x as Real, j.axis.y as Real, j.axis.z as Real);
+        joints.push((h, handles.joints[k].link1, handles.joints[k].link2, axis, j.prismatic));
+    }
+    let flange = joints[ARM_JOINTS - 1].2;
+    let colliders = handles.links.iter().flat_map(|l| l.colliders.iter().map(|c| c.handle)).collect();
+    Ok(ArmRt { joints, flange, base, colliders })
+}

@@ -1,0 +1,92 @@
+//! Both arms under one 25 Hz / 400 Hz loop of mes-pd (eq. 1, the same
+//! Butterworth filtering as the quadruped): the pregrasp arm's 7 joints,
+//! then the grasp arm's 7 joints and 2 fingers, as one [`Plant`].
+
+use mes_pd::{JointConfig, JointLimits, LoopConfig, MultiRateLoop, PdGains, Plant};
+
+use super::arm::{ARM_JOINTS, ArmModel};
+use super::cell::{Cell, Side};
+use crate::SimError;
+
+/// Joint-impedance gains of the arm joints (N m/rad, N m s/rad), stiff near
+/// the base, soft at the wrist: explicit PD at 400 Hz stays stable while
+/// `kd dt / I` < 2 and `kp dt^2 / I` < 1 for the joint's inertia I.
+const KP: [f64; ARM_JOINTS] = [300.0, 300.0, 300.0, 300.0, 60.0, 40.0, 15.0];
+const KD: [f64; ARM_JOINTS] = [15.0, 15.0, 15.0, 15.0, 2.0, 1.5, 0.6];
+/// Finger gains (N/m, N s/m): a 15 g finger.
+const FINGER_KP: f64 = 400.0;
+const FINGER_KD: f64 = 3.0;
+
+/// The PD joints of one arm model: its limits from the URDF (targets
+/// inside the joint range, torques within effort, targets changing no
+/// faster than the joint's speed limit).
+pub fn arm_joint_configs(model: &ArmModel) -> Vec<JointConfig> {
+    let arm = model.joints().iter().zip(KP.iter().zip(KD)).map(|(j, (&kp, kd))| (j, kp, kd));
+    let fingers = model.fingers().into_iter().flatten().map(|j| (j, FINGER_KP, FINGER_KD));
+    arm.chain(fingers)
+        .map(|(j, kp, kd)| JointConfig {
+            name: j.name.clone(),
+            gains: PdGains { kp, kd },
+            limits: JointLimits { q_min: j.lower, q_max: j.upper, tau_max: j.effort, rate_max: j.velocity },
+        })
+        .collect()
+}
+
+/// The multi-rate loop of both arms.
+#[derive(Debug)]
+pub struct ArmControl {
+    control: MultiRateLoop,
+    /// Joints of the pregrasp arm (7); the grasp arm's follow.
+    split: usize,
+}
+
+struct CellPlant<'a> {
+    cell: &'a mut Cell,
+    split: usize,
+}
+
+impl Plant for CellPlant<'_> {
+    fn read(&mut self, q: &mut [f64], qdot: &mut [f64]) {
+        let (q0, q1) = q.split_at_mut(self.split);
+        let (v0, v1) = qdot.split_at_mut(self.split);
+        self.cell.arm_state(Side::Pregrasp, q0, v0);
+        self.cell.arm_state(Side::Grasp, q1, v1);
+    }
+
+    fn apply(&mut self, tau: &[f64]) {
+        self.cell.apply(Side::Pregrasp, &tau[..self.split]);
+        self.cell.apply(Side::Grasp, &tau[self.split..]);
+    }
+
+    fn step(&mut self) {
+        self.cell.step();
+    }
+}
+
+impl ArmControl {
+    pub fn new(pregrasp: &ArmModel, grasp: &ArmModel, config: &LoopConfig) -> Result<Self, SimError> {
+        let joints: Vec<JointConfig> =
+            arm_joint_configs(pregrasp).into_iter().chain(arm_joint_configs(grasp)).collect();
+        Ok(Self { control: MultiRateLoop::new(config, &joints)?, split: pregrasp.joints().len() })
+    }
+
+    /// Starts holding the cell's current joint positions.
+    pub fn reset(&mut self, cell: &mut Cell) {
+        self.control.reset(&mut CellPlant { cell, split: self.split });
+    }
+
+    /// One 25 Hz step towards joint targets (pregrasp arm, then grasp arm
+    /// with its fingers): 16 PD ticks of the cell.
+    pub fn step(&mut self, cell: &mut Cell, targets: &[f64]) -> Result<(), SimError> {
+        Ok(self.control.policy_step(&mut CellPlant { cell, split: self.split }, targets)?)
+    }
+
+    /// Filtered joint positions and velocities, both arms.
+    pub fn observation(&self) -> (&[f64], &[f64]) {
+        self.control.observation()
+    }
+
+    pub fn dof(&self) -> usize {
+        self.control.dof()
+    }
+}

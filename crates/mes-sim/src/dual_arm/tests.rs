@@ -1,0 +1,165 @@
+//! The dual-arm cell's models, kinematics and physics (issue 13).
+
+use std::path::PathBuf;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rapier3d::prelude::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+
+use super::*;
+
+fn asset(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/dual_arm").join(name)
+}
+
+fn models() -> (ArmModel, ArmModel) {
+    (ArmModel::load(asset("panda_pregrasp.urdf")).unwrap(), ArmModel::load(asset("panda_grasp.urdf")).unwrap())
+}
+
+fn random_q(model: &ArmModel, rng: &mut ChaCha8Rng, around: [f64; ARM_JOINTS], spread: f64) -> [f64; ARM_JOINTS] {
+    std::array::from_fn(|i| {
+        let j = &model.joints()[i];
+        (around[i] + rng.random_range(-spread..spread)).clamp(j.lower + 0.05, j.upper - 0.05)
+    })
+}
+
+fn world_pose(p: &Pose) -> Isometry3<f64> {
+    let (t, r) = (p.translation, p.rotation);
+    Isometry3::from_parts(
+        Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+        UnitQuaternion::new_normalize(rapier3d::prelude::nalgebra::Quaternion::new(
+            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+        )),
+    )
+}
+
+#[test]
+fn both_arms_load_with_the_pandas_limits() {
+    let (pre, grasp) = models();
+    assert!(pre.fingers().is_none());
+    let f = grasp.fingers().unwrap();
+    assert_eq!((f[0].lower, f[0].upper, f[0].effort), (0.0, 0.04, 100.0));
+    for m in [&pre, &grasp] {
+        assert_eq!(m.joints().len(), 7);
+        assert_eq!((m.joints()[3].lower, m.joints()[3].upper), (-3.0718, -0.0698));
+        assert_eq!(m.joints()[4].effort, 12.0);
+    }
+    // A chain broken in the middle is refused by name.
+    let text = std::fs::read_to_string(asset("panda_pregrasp.urdf")).unwrap();
+    let broken = text.replace("<child link=\"pregrasp_link4\"/>", "<child link=\"pregrasp_link9\"/>");
+    let err = ArmModel::from_urdf_str(&broken, std::path::Path::new("broken.urdf")).unwrap_err().to_string();
+    assert!(err.contains("broken.urdf") && err.contains("pregrasp_link9"), "{err}");
+}
+
+#[test]
+fn forward_kinematics_agree_with_rapiers_bodies() {
+    let (pre, grasp) = models();
+    let mut cell = Cell::new(&pre, &grasp, &CellConfig::default(), 1.0 / 400.0).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for _ in 0..5 {
+        for (side, m) in [(Side::Pregrasp, &pre), (Side::Grasp, &grasp)] {
+            let q = random_q(m, &mut rng, m.ready(), 1.0);
+            let mut all = q.to_vec();
+            all.extend(m.fingers().map_or(vec![], |_| vec![0.02, 0.02]));
+            cell.set_arm(side, &all);
+            let mut read = vec![0.0; all.len()];
+            cell.arm_state(side, &mut read, &mut vec![0.0; all.len()]);
+            assert!(read.iter().zip(&all).all(|(a, b)| (a - b).abs() < 1e-4), "{read:?} vs {all:?}");
+            let expected = world_pose(&cell.base_pose(side)) * m.link7(&q);
+            let got = world_pose(&cell.flange_pose(side));
+            let dp = (expected.translation.vector - got.translation.vector).norm();
+            let dr = expected.rotation.angle_to(&got.rotation);
+            assert!(dp < 1e-4 && dr < 1e-3, "{side:?}: {dp} m, {dr} rad");
+        }
+    }
+}
+
+#[test]
+fn ik_reaches_reachable_poses_within_a_millimetre_and_a_degree_and_reports_unreachable_ones() {
+    let (pre, grasp) = models();
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let config = IkConfig::default();
+    for m in [&pre, &grasp] {
+        for _ in 0..30 {
+            let target = m.forward(&random_q(m, &mut rng, m.ready(), 0.6));
+            let r = m.inverse(&target, &m.ready(), &config);
+            assert!(r.reached, "{r:?}");
+            assert!(r.position_error < 1e-3 && r.rotation_error < 1f64.to_radians());
+            let joints = m.joints();
+            assert!(r.q.iter().zip(joints).all(|(q, j)| *q >= j.lower && *q <= j.upper));
+        }
+        let far = Isometry3::from_parts(Translation3::new(2.0, 0.0, 0.5), UnitQuaternion::identity());
+        let r = m.inverse(&far, &m.ready(), &config);
+        assert!(!r.reached && r.position_error > 0.8, "{r:?}");
+    }
+    // The Jacobian is the derivative of the tool point's position.
+    let q = pre.ready();
+    let jac = pre.jacobian(&q);
+    for i in 0..ARM_JOINTS {
+        let (mut a, mut b) = (q, q);
+        a[i] += 1e-6;
+        b[i] -= 1e-6;
+        let d: Vector3<f64> = (pre.forward(&a).translation.vector - pre.forward(&b).translation.vector) / 2e-6;
+        assert!((d - jac.fixed_view::<3, 1>(0, i)).norm() < 1e-5, "column {i}");
+    }
+}
+
+/// The cell with both arms in the ready pose (fingers open), held by the PD loop.
+fn held_cell() -> (ArmModel, ArmModel, Cell, ArmControl, Vec<f64>) {
+    let (pre, grasp) = models();
+    let mut cell = Cell::new(&pre, &grasp, &CellConfig::default(), 1.0 / 400.0).unwrap();
+    cell.set_arm(Side::Pregrasp, &pre.ready());
+    let mut g = grasp.ready().to_vec();
+    g.extend([0.04, 0.04]);
+    cell.set_arm(Side::Grasp, &g);
+    let mut control = ArmControl::new(&pre, &grasp, &mes_pd::LoopConfig::paper()).unwrap();
+    control.reset(&mut cell);
+    let targets: Vec<f64> = pre.ready().into_iter().chain(g).collect();
+    (pre, grasp, cell, control, targets)
+}
+
+#[test]
+fn the_box_at_rest_for_ten_seconds_moves_less_than_a_millimetre() {
+    let (_, _, mut cell, mut control, targets) = held_cell();
+    // Let the contact settle for a moment, then measure.
+    for _ in 0..5 {
+        control.step(&mut cell, &targets).unwrap();
+    }
+    let start = cell.object_pose().translation;
+    for _ in 0..250 {
+        control.step(&mut cell, &targets).unwrap();
+    }
+    let moved = (cell.object_pose().translation - start).length();
+    assert!(moved < 1e-3, "the box moved {moved} m");
+    assert!(cell.object_pitch() < 1e-3 && !cell.exploded());
+}
+
+#[test]
+fn the_pd_loop_holds_the_arms_and_tracks_an_ik_target() {
+    let (pre, _, mut cell, mut control, mut targets) = held_cell();
+    for _ in 0..25 {
+        control.step(&mut cell, &targets).unwrap();
+    }
+    let (q, _) = control.observation();
+    let err = q.iter().zip(&targets).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(err < 0.01, "holding the ready pose: {err} rad off");
+    // Move the pregrasp arm's tool 10 cm forward and 5 cm down.
+    let base = pre.forward(&pre.ready());
+    let target = Isometry3::from_parts(
+        Translation3::from(base.translation.vector + Vector3::new(0.1, 0.0, -0.05)),
+        base.rotation,
+    );
+    let ik = pre.inverse(&target, &pre.ready(), &IkConfig::default());
+    assert!(ik.reached);
+    targets[..ARM_JOINTS].copy_from_slice(&ik.q);
+    for _ in 0..50 {
+        control.step(&mut cell, &targets).unwrap();
+    }
+    let mut q = [0.0; ARM_JOINTS];
+    cell.arm_state(Side::Pregrasp, &mut q, &mut [0.0; ARM_JOINTS]);
+    let reached = pre.forward(&q);
+    let off = (reached.translation.vector - target.translation.vector).norm();
+    assert!(off < 5e-3, "the tool stopped {off} m from the target");
+    assert!(!cell.exploded());
+}
