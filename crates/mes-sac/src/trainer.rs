@@ -207,7 +207,21 @@ impl Trainer {
     pub fn run(&mut self) -> Result<Option<EpochRow>, SacError> {
         // The logs hold exactly the epochs the checkpoint (or a fresh start) has.
         let dropped = self.log.truncate_after(self.progress.epoch)?;
-        if dropped > 0 && self.train.progress {
+        let starts = self.sac.config.learning_starts;
+        if self.progress.epoch > 0 && self.replay.len() < starts {
+            eprintln!(
+                "{}: the checkpoint holds no replay buffer: refilling {} warm-up transitions with the policy before any update",
+                self.out.display(),
+                starts - self.replay.len()
+            );
+        }
+        // Said whatever the progress setting: the logs on disk change.
+        if dropped > 0 && self.progress.epoch == 0 {
+            eprintln!(
+                "{}: the log holds {dropped} rows but there is no checkpoint: starting clean (rows dropped)",
+                self.out.display()
+            );
+        } else if dropped > 0 {
             eprintln!("{}: dropped {dropped} log rows past epoch {}", self.out.display(), self.progress.epoch);
         }
         let total = self.train.epochs;
