@@ -4,6 +4,31 @@
 //! invariant checker, and Pendulum-v1 as the reference env.
 //!
 //! Depends on no other mes crate; simulators implement [`Env`] elsewhere.
+//!
+//! Pendulum-v1, the reference env: a seeded reset fixes the episode, the
+//! reward is the sum of its named terms, and the time limit truncates (it
+//! does not terminate) after 200 steps:
+//!
+//! ```
+//! use mes_env::{Env, Pendulum};
+//!
+//! let mut env = Pendulum::v1();
+//! let obs = env.reset(Some(3));
+//! assert_eq!(obs, env.reset(Some(3)));
+//! let mut steps = 0;
+//! loop {
+//!     let st = env.step(&[1.0]);
+//!     steps += 1;
+//!     assert!(env.observation_space().contains(&st.obs) && st.reward <= 0.0);
+//!     let terms: f64 = st.info.reward_terms.iter().map(|(_, r)| r).sum();
+//!     assert!((terms - st.reward).abs() < 1e-12);
+//!     if st.truncated || st.terminated {
+//!         assert!(st.truncated && !st.terminated);
+//!         break;
+//!     }
+//! }
+//! assert_eq!(steps, 200);
+//! ```
 
 mod check;
 mod env;

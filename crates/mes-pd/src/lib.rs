@@ -11,6 +11,25 @@
 //! - [`MultiRateLoop`]: one policy step (25 Hz) drives 16 PD ticks (400 Hz)
 //!   through the [`Plant`] trait; a tick does not allocate.
 //! - [`PdConfig`]: joints and loop rates from a validated TOML file.
+//!
+//! Eq. 1 for two joints, `tau = Kp (q_d - q) - Kd qdot`; the second torque
+//! is clamped to the actuator's `tau_max`:
+//!
+//! ```
+//! use mes_pd::{JointConfig, JointLimits, PdController, PdGains};
+//!
+//! let joint = |name: &str| JointConfig {
+//!     name: name.into(),
+//!     gains: PdGains { kp: 100.0, kd: 2.0 },
+//!     limits: JointLimits { q_min: -1.0, q_max: 1.0, tau_max: 40.0, rate_max: 10.0 },
+//! };
+//! let pd = PdController::new(&[joint("hip"), joint("knee")])?;
+//! let mut tau = [0.0; 2];
+//! pd.torques(&[0.3, 0.9], &[0.1, -0.5], &[1.0, 0.0], &mut tau);
+//! assert!((tau[0] - (100.0 * 0.2 - 2.0 * 1.0)).abs() < 1e-12); // 18 N m
+//! assert_eq!(tau[1], 40.0); // 140 N m asked
+//! # Ok::<(), mes_pd::PdError>(())
+//! ```
 
 mod butterworth;
 mod config;

@@ -25,6 +25,31 @@
 //!
 //! Relative paths in configs resolve against [`workspace_root`], this
 //! repository's root.
+//!
+//! A run config from TOML text: unknown fields are refused, and building
+//! its env checks the selected variables against the env's layout:
+//!
+//! ```
+//! use std::path::Path;
+//! use mes_env::Env;
+//! use mes_pipeline::RunConfig;
+//!
+//! let text = r#"
+//!     [env]
+//!     name = "pendulum"
+//!     select = ["theta_dot", "cos_theta"]
+//!     [sac]
+//!     hidden = [64, 64]
+//!     [train]
+//!     epochs = 3
+//! "#;
+//! let config = RunConfig::parse(text, Path::new("pendulum.toml"))?;
+//! assert_eq!((config.train.epochs, config.sac.hidden.as_slice()), (3, &[64, 64][..]));
+//! assert_eq!(config.make_env()?.observation_space().dim(), 2);
+//! let unknown = RunConfig::parse(&text.replace("epochs", "epoch"), Path::new("pendulum.toml"));
+//! assert!(unknown.unwrap_err().to_string().contains("unknown field `epoch`"));
+//! # Ok::<(), mes_pipeline::PipelineError>(())
+//! ```
 
 mod error;
 mod gate_warm_start;

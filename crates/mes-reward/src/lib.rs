@@ -12,6 +12,41 @@
 //!
 //! Every evaluation writes into preallocated buffers ([`RewardBreakdown`]) and
 //! does not allocate, except to build an error.
+//!
+//! A reward of two RBF terms from its TOML form (as in `configs/rewards/`):
+//! one on target pays 1, one at its tolerance pays `C` = 0.001 (eq. 11), and
+//! the total is their weighted mean (eqs. 10 and 12, normalised):
+//!
+//! ```
+//! use std::path::Path;
+//! use mes_reward::{Reward, TermInput};
+//!
+//! let spec = r#"
+//!     name = "hold"
+//!     [task]
+//!     weight = 1.0
+//!     [[task.terms]]
+//!     name = "height"
+//!     weight = 3.0
+//!     kernel = "rbf"
+//!     tolerance = 0.2
+//!     [[task.terms]]
+//!     name = "velocity"
+//!     weight = 1.0
+//!     kernel = "rbf"
+//!     tolerance = 0.5
+//! "#;
+//! let reward = Reward::from_toml_str(spec, Path::new("hold.toml"))?;
+//! let mut out = reward.breakdown();
+//! let inputs = [
+//!     TermInput::Residual { desired: &[0.45], current: &[0.45] },
+//!     TermInput::Residual { desired: &[0.0], current: &[0.5] },
+//! ];
+//! let total = reward.evaluate(&inputs, None, &mut out)?;
+//! assert!((out.task_terms[0] - 1.0).abs() < 1e-12 && (out.task_terms[1] - 1e-3).abs() < 1e-12);
+//! assert!((total - (3.0 * 1.0 + 1.0 * 1e-3) / 4.0).abs() < 1e-12);
+//! # Ok::<(), mes_reward::RewardError>(())
+//! ```
 
 mod error;
 mod imitation;
