@@ -2,15 +2,33 @@
 //! compare over time (see docs/PERFORMANCE.md).
 //!
 //! Networks are the paper's: gate and experts 48-256-256, expert output
-//! 12, ReLU; one thread.
+//! 12, ReLU; one thread. `matmul/f32_256` and `matmul/bf16_256`: one
+//! 256 x 256 x 256 product from f32 inputs (the bf16 one rounds and packs
+//! both operands on every call), on one thread.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use mes_nn::{
     Adam, AdamConfig, Graph, MelaNet, MelaWorkspace, Mlp, MlpConfig, Module, MoeNet, MoeWorkspace, MultiExpertConfig,
-    Network, Tensor, TensorPool, seeded_rng, set_threads, uniform,
+    Network, Precision, Tensor, TensorPool, seeded_rng, set_threads, uniform, with_precision,
 };
+
+fn matmul(c: &mut Criterion) {
+    set_threads(1);
+    eprintln!("bf16 products run on: {}", mes_nn::bf16_path());
+    let mut rng = seeded_rng(3);
+    let a: Tensor = uniform(256, 256, -1.0, 1.0, &mut rng);
+    let b: Tensor = uniform(256, 256, -1.0, 1.0, &mut rng);
+    let mut out = Tensor::zeros(256, 256);
+    let mut group = c.benchmark_group("matmul");
+    for precision in [Precision::F32, Precision::Bf16] {
+        group.bench_function(format!("{precision}_256"), |bench| {
+            with_precision(precision, || bench.iter(|| black_box(&a).matmul_into(black_box(&b), &mut out)))
+        });
+    }
+    group.finish();
+}
 
 /// One group of batch-1 and batch-256 forwards for `n4` and `n8` experts.
 fn multi_expert_group<N>(
@@ -89,5 +107,5 @@ fn mlp_train_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, mela_forward, moe_forward, mlp_train_step);
+criterion_group!(benches, matmul, mela_forward, moe_forward, mlp_train_step);
 criterion_main!(benches);

@@ -162,6 +162,17 @@ where
     B: FnOnce() -> RB + Send,
     RB: Send,
 {
+    // The helper runs `b` in the caller's product precision.
+    let precision = crate::precision();
+    join_raw(a, move || crate::with_precision(precision, b))
+}
+
+fn join_raw<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
+where
+    A: FnOnce() -> RA,
+    B: FnOnce() -> RB + Send,
+    RB: Send,
+{
     let lane = lane();
     if lane.helper.is_none() || lane.busy.compare_exchange(false, true, Ordering::Acquire, Ordering::Relaxed).is_err() {
         let ra = a();

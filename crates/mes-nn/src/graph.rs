@@ -11,20 +11,30 @@
 use std::borrow::Cow;
 
 use crate::ops::Op;
-use crate::{NnError, Scalar, Tensor, TensorPool};
+use crate::{NnError, Precision, Scalar, Tensor, TensorPool};
 
 /// A handle to a node of one [`Graph`]. Only meaningful for the graph that made it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Var(pub(crate) usize);
 
 /// A tape of operations with their values and, after [`Graph::backward`], gradients.
-#[derive(Debug, Default)]
+///
+/// Its matrix products, forward and backward, run in the [`Precision`] it
+/// was made with (this thread's [`crate::precision`]), see [`Graph::set_precision`].
+#[derive(Debug)]
 pub struct Graph<'a, T: Scalar = f32> {
     values: Vec<Cow<'a, Tensor<T>>>,
     ops: Vec<Op<T>>,
     needs_grad: Vec<bool>,
     grads: Vec<Option<Tensor<T>>>,
     pool: TensorPool<T>,
+    precision: Precision,
+}
+
+impl<T: Scalar> Default for Graph<'_, T> {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl<'a, T: Scalar> Graph<'a, T> {
@@ -34,7 +44,19 @@ impl<'a, T: Scalar> Graph<'a, T> {
 
     /// A graph that takes its buffers from `pool` (see [`Graph::into_pool`]).
     pub fn with_pool(pool: TensorPool<T>) -> Self {
-        Self { values: Vec::new(), ops: Vec::new(), needs_grad: Vec::new(), grads: Vec::new(), pool }
+        let precision = crate::precision();
+        Self { values: Vec::new(), ops: Vec::new(), needs_grad: Vec::new(), grads: Vec::new(), pool, precision }
+    }
+
+    /// The precision of this tape's matrix products.
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// Sets the precision of the products recorded from now on and of the
+    /// whole backward pass (bf16 applies to f32 tapes only).
+    pub fn set_precision(&mut self, precision: Precision) {
+        self.precision = precision;
     }
 
     /// Ends the graph, returning every buffer it owned to the pool.
@@ -152,6 +174,7 @@ impl<'a, T: Scalar> Graph<'a, T> {
                 needs_grad: &self.needs_grad,
                 grads: &mut self.grads,
                 pool: &mut self.pool,
+                precision: self.precision,
             };
             self.ops[i].backward(&self.values[i], &g, &mut bp);
             self.pool.recycle(g);
@@ -166,11 +189,17 @@ pub(crate) struct Backprop<'g, 'a, T: Scalar> {
     needs_grad: &'g [bool],
     grads: &'g mut [Option<Tensor<T>>],
     pool: &'g mut TensorPool<T>,
+    precision: Precision,
 }
 
 impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
     pub(crate) fn value(&self, v: Var) -> &'g Tensor<T> {
         &self.values[v.0]
+    }
+
+    /// The tape's product precision.
+    pub(crate) fn precision(&self) -> Precision {
+        self.precision
     }
 
     /// Whether `v` wants a gradient; rules skip the work otherwise.

@@ -13,6 +13,7 @@
 mod adam;
 mod augment;
 mod behaviour;
+mod bf16;
 mod error;
 mod fork;
 mod graph;
@@ -33,6 +34,7 @@ mod tensor;
 pub use adam::{Adam, AdamConfig, AdamState};
 pub use augment::AugmentSpec;
 pub use behaviour::{BehaviourNet, GateWorkspace, MultiExpertConfig};
+pub use bf16::{Bf16Path, MIN_DIM as BF16_MIN_DIM, Precision, bf16_path, precision, with_precision};
 pub use error::NnError;
 pub use fork::join;
 pub use graph::{Graph, Var};

@@ -7,13 +7,19 @@
 //! on all threads. Each output element is computed by the same kernel
 //! over the same inner dimension either way, so results do not depend on
 //! the thread count (tested below). Batch-1 paths stay single-threaded.
+//!
+//! With [`Precision::Bf16`], f32 products of at least
+//! [`crate::bf16::MIN_DIM`] in every dimension go to `bf16.rs` instead
+//! (on one thread).
 
 use std::num::NonZeroUsize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use faer::{Accum, MatMut, MatRef, Par};
 
-use crate::{Scalar, Tensor};
+use std::any::Any;
+
+use crate::{Precision, Scalar, Tensor};
 
 static THREADS: AtomicUsize = AtomicUsize::new(1);
 
@@ -80,8 +86,39 @@ impl<'a, T: Scalar> Operand<'a, T> {
     }
 }
 
-/// `dst = a * b` or, with `accumulate`, `dst += a * b`.
-pub(crate) fn matmul<T: Scalar>(dst: &mut Tensor<T>, a: Operand<'_, T>, b: Operand<'_, T>, accumulate: bool) {
+impl<'a, T: Scalar> Operand<'a, T> {
+    /// The same operand as f32, when `T` is f32.
+    fn as_f32(self) -> Option<Operand<'a, f32>> {
+        let cast = |t: &'a Tensor<T>| (t as &'a dyn Any).downcast_ref::<Tensor<f32>>();
+        match self {
+            Operand::Plain(t) => cast(t).map(Operand::Plain),
+            Operand::Transposed(t) => cast(t).map(Operand::Transposed),
+        }
+    }
+}
+
+/// `dst = a * b` or, with `accumulate`, `dst += a * b`, in `precision`
+/// (f64 products are always f64).
+pub(crate) fn matmul<T: Scalar>(
+    dst: &mut Tensor<T>,
+    a: Operand<'_, T>,
+    b: Operand<'_, T>,
+    accumulate: bool,
+    precision: Precision,
+) {
+    if precision == Precision::Bf16 {
+        let path = crate::bf16_path();
+        let k = a.view().ncols();
+        let (m, n) = dst.shape();
+        if path != crate::Bf16Path::F32
+            && crate::bf16::worth_bf16(m, k, n)
+            && let (Some(dst), Some(a), Some(b)) =
+                ((dst as &mut dyn Any).downcast_mut::<Tensor<f32>>(), a.as_f32(), b.as_f32())
+        {
+            crate::bf16::product(dst, a, b, accumulate, path);
+            return;
+        }
+    }
     let (a, b) = (a.view(), b.view());
     let (m, n) = dst.shape();
     assert!(
@@ -127,7 +164,7 @@ fn product<T: Scalar>(dst: MatMut<'_, T>, accum: Accum, a: MatRef<'_, T>, b: Mat
 /// instruction: a 256x4 softmax took 650 us instead of 14 us after a
 /// product. One `vzeroupper` after each product removes it.
 #[inline]
-fn clear_upper_vector_state() {
+pub(crate) fn clear_upper_vector_state() {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the CPU supports AVX, checked just above.

@@ -149,15 +149,25 @@ impl<T: Scalar> Tensor<T> {
         acc.iter().sum::<f64>() + tail
     }
 
-    /// `self * other` (matrix product), allocating the result.
+    /// `self * other` (matrix product), allocating the result, in this
+    /// thread's [`crate::precision`].
     pub fn matmul(&self, other: &Self) -> Self {
         let mut out = Self::zeros(self.rows, other.cols);
+        self.matmul_into(other, &mut out);
+        out
+    }
+
+    /// `out = self * other` in this thread's [`crate::precision`].
+    ///
+    /// # Panics
+    /// If the shapes do not fit.
+    pub fn matmul_into(&self, other: &Self, out: &mut Self) {
         crate::matmul::matmul(
-            &mut out,
+            out,
             crate::matmul::Operand::Plain(self),
             crate::matmul::Operand::Plain(other),
             false,
+            crate::precision(),
         );
-        out
     }
 }

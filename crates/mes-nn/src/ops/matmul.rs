@@ -14,7 +14,7 @@ impl<T: Scalar> Graph<'_, T> {
         let (sa, sb) = (self.value(a).shape(), self.value(b).shape());
         assert_eq!(sa.1, sb.0, "matmul: {sa:?} * {sb:?}");
         let mut out = self.alloc(sa.0, sb.1);
-        matmul(&mut out, Operand::Plain(self.value(a)), Operand::Plain(self.value(b)), false);
+        matmul(&mut out, Operand::Plain(self.value(a)), Operand::Plain(self.value(b)), false, self.precision());
         self.push(out, Op::MatMul(a, b))
     }
 }
@@ -34,7 +34,7 @@ impl<T: Scalar> Graph<'_, T> {
         for r in 0..sx.0 {
             out.row_mut(r).copy_from_slice(bias);
         }
-        matmul(&mut out, Operand::Plain(self.value(x)), Operand::Plain(self.value(w)), true);
+        matmul(&mut out, Operand::Plain(self.value(x)), Operand::Plain(self.value(w)), true, self.precision());
         self.push(out, Op::Linear(x, w, b))
     }
 }
@@ -54,13 +54,13 @@ pub(super) fn backward_linear<T: Scalar>(x: Var, w: Var, b: Var, g: &Tensor<T>, 
 
 /// `da += g * b^T`, `db += a^T * g`.
 pub(super) fn backward<T: Scalar>(a: Var, b: Var, g: &Tensor<T>, bp: &mut Backprop<'_, '_, T>) {
-    let (av, bv) = (bp.value(a), bp.value(b));
+    let (av, bv, precision) = (bp.value(a), bp.value(b), bp.precision());
     if bp.wants(a) {
         let (slot, fresh) = bp.slot_or_fresh(a);
-        matmul(slot, Operand::Plain(g), Operand::Transposed(bv), !fresh);
+        matmul(slot, Operand::Plain(g), Operand::Transposed(bv), !fresh, precision);
     }
     if bp.wants(b) {
         let (slot, fresh) = bp.slot_or_fresh(b);
-        matmul(slot, Operand::Transposed(av), Operand::Plain(g), !fresh);
+        matmul(slot, Operand::Transposed(av), Operand::Plain(g), !fresh, precision);
     }
 }

@@ -1,0 +1,238 @@
+//! bfloat16 matrix products with f32 accumulation (mixed precision, as in
+//! GPU training): the inputs of a product are rounded to bf16 (to nearest,
+//! ties to even), the products summed in f32; master weights, optimiser
+//! state and all element-wise work stay f32.
+//!
+//! [`Precision`] says which products a tape uses: [`with_precision`] sets
+//! it for the current thread (and [`crate::join`]'s helper while it runs a
+//! job of this thread), a [`crate::Graph`] takes it when made and keeps it
+//! ([`crate::Graph::set_precision`] overrides), and [`crate::Tensor::matmul`]
+//! follows it. f64 products (the gradient checks) are always f64.
+//!
+//! Where the products run, chosen once per process ([`bf16_path`]): AMX
+//! tiles (`TDPBF16PS`) where the CPU has them and Linux grants the tile
+//! state, else AVX512-BF16 (`VDPBF16PS`), else the f32 products of faer
+//! (no rounding at all). Each is deterministic: the same inputs on the same
+//! path give the same bits, whatever the thread count (a bf16 product is
+//! never split across threads). The paths differ from each other, and from
+//! f32, by rounding (within the bound tested in `tests.rs`).
+//!
+//! Products with an output or inner dimension below [`MIN_DIM`] stay f32:
+//! a 32-wide tile would be mostly padding, and there is nothing to gain
+//! on the 1-column outputs of the critics.
+
+mod arch;
+mod pack;
+#[cfg(test)]
+mod tests;
+
+use std::cell::Cell;
+use std::fmt;
+use std::sync::OnceLock;
+
+use serde::{Deserialize, Serialize};
+
+use crate::Tensor;
+use crate::matmul::Operand;
+use pack::{BLOCK, Dims, TILE_DWORDS};
+
+/// The arithmetic of matrix products.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// f32 inputs, f32 products (faer).
+    #[default]
+    F32,
+    /// Inputs rounded to bfloat16, sums in f32 ([`bf16_path`] says where).
+    Bf16,
+}
+
+impl Precision {
+    /// `"f32"` or `"bf16"`, as in config files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::Bf16 => "bf16",
+        }
+    }
+}
+
+impl fmt::Display for Precision {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+thread_local! {
+    static PRECISION: Cell<Precision> = const { Cell::new(Precision::F32) };
+}
+
+/// The precision of products made on this thread now ([`Precision::F32`]
+/// unless inside [`with_precision`]).
+pub fn precision() -> Precision {
+    PRECISION.with(Cell::get)
+}
+
+/// Runs `f` with products in `precision` on this thread (restored after,
+/// also on a panic).
+pub fn with_precision<R>(precision: Precision, f: impl FnOnce() -> R) -> R {
+    struct Restore(Precision);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            PRECISION.with(|p| p.set(self.0));
+        }
+    }
+    let _restore = Restore(PRECISION.with(|p| p.replace(precision)));
+    f()
+}
+
+/// Where [`Precision::Bf16`] products run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Bf16Path {
+    /// AMX tiles, `TDPBF16PS`.
+    Amx,
+    /// AVX-512 with the BF16 extension, `VDPBF16PS`.
+    Avx512Bf16,
+    /// No bf16 hardware: faer's f32 products.
+    F32,
+}
+
+impl Bf16Path {
+    pub fn name(self) -> &'static str {
+        match self {
+            Bf16Path::Amx => "amx-bf16",
+            Bf16Path::Avx512Bf16 => "avx512-bf16",
+            Bf16Path::F32 => "f32 (no bf16 hardware)",
+        }
+    }
+
+    /// Whether this CPU and OS can run the path.
+    pub fn available(self) -> bool {
+        match self {
+            Bf16Path::Amx => arch::amx_usable(),
+            Bf16Path::Avx512Bf16 => arch::avx512_bf16_usable(),
+            Bf16Path::F32 => true,
+        }
+    }
+}
+
+impl fmt::Display for Bf16Path {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The path of this process's bf16 products: the first available of AMX,
+/// AVX512-BF16 and f32, detected once (the first call asks Linux for the
+/// AMX tile state).
+pub fn bf16_path() -> Bf16Path {
+    static PATH: OnceLock<Bf16Path> = OnceLock::new();
+    *PATH.get_or_init(|| {
+        [Bf16Path::Amx, Bf16Path::Avx512Bf16].into_iter().find(|p| p.available()).unwrap_or(Bf16Path::F32)
+    })
+}
+
+/// Output columns, output rows and inner dimension below which a bf16
+/// product runs in f32 instead.
+pub const MIN_DIM: usize = 16;
+
+/// Whether a product of this shape runs in bf16 when asked to.
+pub(crate) fn worth_bf16(m: usize, k: usize, n: usize) -> bool {
+    m >= MIN_DIM && k >= MIN_DIM && n >= MIN_DIM
+}
+
+thread_local! {
+    /// Packed operands, reused between products on this thread.
+    static PACKED: Cell<(Vec<u32>, Vec<u32>)> = const { Cell::new((Vec::new(), Vec::new())) };
+}
+
+/// `dst = a b` or, with `accumulate`, `dst += a b`, on `path` (which must
+/// be [`Bf16Path::available`]).
+pub(crate) fn product(
+    dst: &mut Tensor<f32>,
+    a: Operand<'_, f32>,
+    b: Operand<'_, f32>,
+    accumulate: bool,
+    path: Bf16Path,
+) {
+    let ((m, k), (kb, n)) = (pack::shape(a), pack::shape(b));
+    assert!(dst.shape() == (m, n) && k == kb, "bf16 matmul: ({m}x{k}) * ({kb}x{n}) into {:?}", dst.shape());
+    assert!(path.available(), "bf16 matmul on {path}, which this machine lacks");
+    if path == Bf16Path::F32 {
+        crate::matmul::matmul(dst, a, b, accumulate, crate::Precision::F32);
+        return;
+    }
+    if m == 0 || n == 0 {
+        return;
+    }
+    if k == 0 {
+        if !accumulate {
+            dst.data_mut().fill(0.0);
+        }
+        return;
+    }
+    let dims = Dims::new(m, k, n);
+    let (mut a_buf, mut b_buf) = PACKED.take();
+    let packer = pack::Packer::best();
+    let pa = pack::aligned(&mut a_buf, dims.a_len());
+    pack::pack_a(a, dims, pa, packer);
+    let pb = pack::aligned(&mut b_buf, dims.b_len());
+    pack::pack_b(b, dims, pb, packer);
+    let c = dst.data_mut();
+    match path {
+        Bf16Path::Amx => {
+            let tiles = arch::AmxTiles::begin().expect("AMX is available");
+            for_blocks(dims, (pa, pb), c, accumulate, |a, b, c, ldc, load| tiles.block(a, b, dims.kbs, c, ldc, load));
+        }
+        Bf16Path::Avx512Bf16 => {
+            for_blocks(dims, (pa, pb), c, accumulate, |a, b, c, ldc, load| {
+                arch::avx512_block(a, b, dims.kbs, c, ldc, load)
+            });
+        }
+        Bf16Path::F32 => unreachable!("handled above"),
+    }
+    PACKED.set((a_buf, b_buf));
+    crate::matmul::clear_upper_vector_state();
+}
+
+/// Runs `kernel(a_block, b_block, c, ldc, load)` over the 32 x 32 blocks
+/// of the output, column blocks outer (a block column of B, `2 kbs` KiB,
+/// stays in L1 while A streams). Whole blocks are computed in place;
+/// blocks cut by the edge of the output go through a 32 x 32 scratch
+/// block, so the kernel never sees a partial block.
+fn for_blocks(
+    dims: Dims,
+    (pa, pb): (&[u32], &[u32]),
+    dst: &mut [f32],
+    accumulate: bool,
+    mut kernel: impl FnMut(&[u32], &[u32], &mut [f32], usize, bool),
+) {
+    let (m, n) = (dims.m, dims.n);
+    let span = 2 * dims.kbs * TILE_DWORDS;
+    #[repr(align(64))]
+    struct Scratch([f32; BLOCK * BLOCK]);
+    let mut scratch = Scratch([0.0; BLOCK * BLOCK]);
+    let scratch = &mut scratch.0;
+    for bm in 0..dims.mt / 2 {
+        let a = &pa[bm * span..(bm + 1) * span];
+        for bn in 0..dims.nt / 2 {
+            let b = &pb[bn * span..(bn + 1) * span];
+            let (r0, c0) = (bm * BLOCK, bn * BLOCK);
+            if r0 + BLOCK <= m && c0 + BLOCK <= n {
+                kernel(a, b, &mut dst[r0 * n + c0..], n, accumulate);
+                continue;
+            }
+            let (rows, cols) = ((m - r0).min(BLOCK), (n - c0).min(BLOCK));
+            scratch.fill(0.0);
+            if accumulate {
+                for r in 0..rows {
+                    scratch[r * BLOCK..r * BLOCK + cols].copy_from_slice(&dst[(r0 + r) * n + c0..][..cols]);
+                }
+            }
+            kernel(a, b, scratch, BLOCK, accumulate);
+            for r in 0..rows {
+                dst[(r0 + r) * n + c0..][..cols].copy_from_slice(&scratch[r * BLOCK..r * BLOCK + cols]);
+            }
+        }
+    }
+}
