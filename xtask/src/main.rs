@@ -7,6 +7,7 @@ mod evaluate;
 mod gate_trace;
 mod pipeline;
 mod play;
+mod play_dual_arm;
 mod plot;
 mod replay;
 mod report;

@@ -17,7 +17,10 @@ use crate::replay::RolloutRecorder;
 
 #[derive(clap::Args)]
 pub struct PlayArgs {
-    /// A model-based controller: `baseline-trot`.
+    /// The robot: `quadruped` or `dual-arm` (whose controller is `baseline`).
+    #[arg(long, default_value = "quadruped")]
+    robot: String,
+    /// A model-based controller: `baseline-trot` (`baseline` for the dual arm).
     #[arg(long, required_unless_present = "checkpoint", conflicts_with = "checkpoint")]
     controller: Option<String>,
     /// A trained policy (run or checkpoint directory); plays in its run's env.
@@ -82,6 +85,20 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
 pub fn run(args: &PlayArgs) -> Result<()> {
     if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
         bail!("--seconds {}: must be in (0, 3600]", args.seconds);
+    }
+    match args.robot.as_str() {
+        "quadruped" => {}
+        "dual-arm" => {
+            let controller = args.controller.as_deref().context("--robot dual-arm plays --controller baseline")?;
+            return crate::play_dual_arm::run(&crate::play_dual_arm::DualArmPlay {
+                controller,
+                seconds: args.seconds,
+                out: args.out.as_deref(),
+                html: args.html.as_deref(),
+                output: args.output,
+            });
+        }
+        other => bail!("--robot {other:?}: known robots: quadruped, dual-arm"),
     }
     let record = args.html.is_some() || args.out.is_some();
     let (name, summary, trace, recording) = match (&args.controller, &args.checkpoint) {

@@ -65,7 +65,7 @@ pub use model::{JointSpec, QuadrupedModel};
 pub use push::PushConfig;
 pub use randomisation::{DynamicsSample, Randomisation};
 pub use recording::{
-    Geometry, PushRecord, RECORDING_FORMAT, RECORDING_VERSION, Recorder, Recording, SeriesRecord, ShapeRecord,
+    Camera, Geometry, PushRecord, RECORDING_FORMAT, RECORDING_VERSION, Recorder, Recording, SeriesRecord, ShapeRecord,
     ShapeRole,
 };
 pub use reference::{Reference, ReferenceFrame};

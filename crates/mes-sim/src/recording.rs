@@ -46,6 +46,18 @@ pub struct Recording {
     /// Named curves: `base` (height, forward velocity) always; the caller
     /// adds others (`gate` weights of an MES policy, `reward` terms).
     pub series: Vec<SeriesRecord>,
+    /// Where a viewer looks by default (m, world) from how far (m); absent:
+    /// it follows the first moving shape (the quadruped's base).
+    #[serde(default)]
+    pub camera: Option<Camera>,
+}
+
+/// A fixed point of view.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    pub target: [f64; 3],
+    pub distance: f64,
 }
 
 /// One collider's shape, in its own frame.
@@ -71,8 +83,10 @@ pub enum ShapeRole {
     Foot(u8),
     /// The floor; its top face is at z = 0.
     Ground,
-    /// Anything else the robot stands on: planks, a slippery patch.
+    /// Anything else the robot stands on: planks, a slippery patch, a table.
     Scene,
+    /// A movable object the robot handles (the dual-arm cell's box).
+    Object,
 }
 
 /// A primitive solid, sizes in m.
@@ -115,37 +129,65 @@ pub struct SeriesRecord {
     pub values: Vec<f64>,
 }
 
-/// Builds a [`Recording`] frame by frame from an env.
+/// Builds a [`Recording`] frame by frame from an env ([`Recorder::new`],
+/// [`Recorder::frame`]) or from any rapier world
+/// ([`Recorder::from_physics`], [`Recorder::frame_physics`]).
 #[derive(Debug)]
 pub struct Recorder {
     rec: Recording,
-    /// Each moving shape's link (parent body) and its pose in the link frame.
-    moving: Vec<(usize, Pose)>,
-    /// How many caller series each frame brings, after the built-in ones.
-    extra: usize,
+    /// Each moving shape's body and its pose in the body's frame.
+    moving: Vec<(RigidBodyHandle, Pose)>,
+    /// How many values each frame brings.
+    series: usize,
     start_s: f64,
 }
 
 impl Recorder {
     /// Reads the shapes of `env`'s current world (call after `reset`) and
-    /// declares the caller's series as `(name, group, unit)`.
+    /// declares the caller's series as `(name, group, unit)`, after the
+    /// built-in `base` ones (height, forward velocity).
     pub fn new(env: &QuadrupedEnv, title: &str, series: &[(&str, &str, &str)]) -> Result<Self, SimError> {
         let world = env.world();
-        let pw = world.physics();
         let names = env.model().link_names();
         let feet = env.model().feet();
-        let (mut shapes, mut moving) = (Vec::new(), Vec::new());
+        let mut moving = Vec::new();
         for (link, handles) in world.colliders.iter().enumerate() {
             for (k, &h) in handles.iter().enumerate() {
-                let c = &pw.colliders[h];
                 let role = match feet.iter().position(|&f| f == (link, k)) {
                     Some(i) => ShapeRole::Foot(i as u8),
                     None => ShapeRole::Link,
                 };
-                let (geometry, local) = geometry(c.shape(), &names[link])?;
-                shapes.push(ShapeRecord { name: names[link].clone(), role, geometry, fixed_pose: None });
-                moving.push((link, c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY) * local));
+                moving.push((names[link].clone(), role, h));
             }
+        }
+        let mut all = vec![("base_height", "base", "m"), ("forward_velocity", "base", "m/s")];
+        all.extend_from_slice(series);
+        let mut r = Self::from_physics(world.physics(), &moving, title, env.config().control.policy_hz, &all)?;
+        r.start_s = env.measurement().time_s;
+        Ok(r)
+    }
+
+    /// Reads a rapier world: the `moving` colliders (named, with their
+    /// role; each must have a parent body) are posed in every frame, every
+    /// collider without a parent is drawn once where it is. `series` are
+    /// `(name, group, unit)`, one value each per frame.
+    pub fn from_physics(
+        pw: &PhysicsWorld,
+        moving: &[(String, ShapeRole, ColliderHandle)],
+        title: &str,
+        frame_hz: f64,
+        series: &[(&str, &str, &str)],
+    ) -> Result<Self, SimError> {
+        let mut shapes = Vec::new();
+        let mut bodies = Vec::new();
+        for (name, role, h) in moving {
+            let c = &pw.colliders[*h];
+            let parent = c.parent().ok_or_else(|| {
+                SimError::config(format!("recording shape {name}"), "no parent", "a moving shape needs a body")
+            })?;
+            let (geometry, local) = geometry(c.shape(), name)?;
+            shapes.push(ShapeRecord { name: name.clone(), role: *role, geometry, fixed_pose: None });
+            bodies.push((parent, c.position_wrt_parent().copied().unwrap_or(Pose::IDENTITY) * local));
         }
         for (_, c) in pw.colliders.iter() {
             if c.parent().is_some() {
@@ -157,48 +199,57 @@ impl Recorder {
             let pose = *c.position() * local;
             shapes.push(ShapeRecord { name: name.into(), role, geometry, fixed_pose: Some(pose7(&pose)) });
         }
-        let extra = series.len();
-        let mut all = vec![("base_height", "base", "m"), ("forward_velocity", "base", "m/s")];
-        all.extend_from_slice(series);
-        let series = all
+        let series = series
             .iter()
             .map(|&(n, g, u)| SeriesRecord { name: n.into(), group: g.into(), unit: u.into(), values: Vec::new() })
-            .collect();
+            .collect::<Vec<_>>();
         let rec = Recording {
             format: RECORDING_FORMAT.into(),
             version: RECORDING_VERSION,
             title: title.into(),
-            frame_hz: env.config().control.policy_hz,
+            frame_hz,
             shapes,
             times: Vec::new(),
             poses: Vec::new(),
             contacts: Vec::new(),
             pushes: Vec::new(),
-            series,
+            series: Vec::new(),
+            camera: None,
         };
-        Ok(Self { rec, moving, extra, start_s: env.measurement().time_s })
+        let n = series.len();
+        Ok(Self { rec: Recording { series, ..rec }, moving: bodies, series: n, start_s: 0.0 })
     }
 
     /// Appends the env's current state as a frame, with one value per
-    /// declared series (in declaration order).
+    /// series declared in [`Recorder::new`] (in declaration order).
     pub fn frame(&mut self, env: &QuadrupedEnv, values: &[f64]) {
-        assert_eq!(values.len(), self.extra, "one value per declared series");
-        let world = env.world();
         let m = env.measurement();
         let t = m.time_s - self.start_s;
+        let contacts = m.foot_contact.iter().enumerate().map(|(i, &c)| (c as u8) << i).sum();
+        let push = env.last_push().map(|[x, y]| [x, y, 0.0]);
+        let mut all = Vec::with_capacity(2 + values.len());
+        all.extend([m.base_pos[2], m.lin_vel[0]]);
+        all.extend_from_slice(values);
+        self.frame_physics(env.world().physics(), t, contacts, push, &all);
+    }
+
+    /// Appends a frame of `pw` at time `t` (s since the start), with its
+    /// contact bits, a push applied in the last step (N s), and one value
+    /// per declared series.
+    pub fn frame_physics(&mut self, pw: &PhysicsWorld, t: f64, contacts: u8, push: Option<[f64; 3]>, values: &[f64]) {
+        assert_eq!(values.len(), self.series, "one value per declared series");
         let mut poses = Vec::with_capacity(7 * self.moving.len());
         // From the bodies: collider poses are stale right after a reset.
-        for &(link, local) in &self.moving {
-            poses.extend_from_slice(&pose7(&(world.link_pose(link) * local)));
+        for &(body, local) in &self.moving {
+            poses.extend_from_slice(&pose7(&(*pw.bodies[body].position() * local)));
         }
         self.rec.times.push(round(t));
         self.rec.poses.push(poses);
-        self.rec.contacts.push(m.foot_contact.iter().enumerate().map(|(i, &c)| (c as u8) << i).sum());
-        if let Some([x, y]) = env.last_push() {
-            self.rec.pushes.push(PushRecord { time_s: round(t), impulse: [x, y, 0.0] });
+        self.rec.contacts.push(contacts);
+        if let Some(impulse) = push {
+            self.rec.pushes.push(PushRecord { time_s: round(t), impulse });
         }
-        let built_in = [m.base_pos[2], m.lin_vel[0]];
-        for (s, v) in self.rec.series.iter_mut().zip(built_in.iter().chain(values)) {
+        for (s, v) in self.rec.series.iter_mut().zip(values) {
             s.values.push(round(*v));
         }
     }
@@ -210,6 +261,11 @@ impl Recorder {
 
     pub fn is_empty(&self) -> bool {
         self.rec.times.is_empty()
+    }
+
+    /// Sets the default point of view.
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.rec.camera = Some(camera);
     }
 
     pub fn finish(self) -> Recording {

@@ -61,11 +61,15 @@ pub struct IkConfig {
     pub position_tolerance: f64,
     /// and this orientation error, rad (1e-3).
     pub rotation_tolerance: f64,
+    /// A pull towards [`ArmModel::ready`] in the Jacobian's null space per
+    /// iteration (0 to 0.5; 0 off): picks, of the 7-DoF arm's many
+    /// solutions, the one nearest the ready pose without moving the tool.
+    pub rest_gain: f64,
 }
 
 impl Default for IkConfig {
     fn default() -> Self {
-        Self { damping: 0.03, max_iterations: 200, position_tolerance: 1e-4, rotation_tolerance: 1e-3 }
+        Self { damping: 0.03, max_iterations: 200, position_tolerance: 1e-4, rotation_tolerance: 1e-3, rest_gain: 0.0 }
     }
 }
 
@@ -249,7 +253,14 @@ impl ArmModel {
             let jac = self.jacobian(&q);
             let jjt: Matrix6<f64> = &jac * jac.transpose() + Matrix6::identity() * lambda2;
             let Some(inv) = jjt.try_inverse() else { break };
-            let dq = jac.transpose() * (inv * e);
+            let pinv = jac.transpose() * inv;
+            let mut dq = &pinv * e;
+            if config.rest_gain > 0.0 {
+                let rest = self.ready();
+                let pull = na::DVector::from_iterator(ARM_JOINTS, (0..ARM_JOINTS).map(|i| rest[i] - q[i]));
+                let null = na::DMatrix::<f64>::identity(ARM_JOINTS, ARM_JOINTS) - &pinv * &jac;
+                dq += null * pull * config.rest_gain;
+            }
             for (x, d) in q.iter_mut().zip(dq.iter()) {
                 *x += d.clamp(-0.3, 0.3);
             }

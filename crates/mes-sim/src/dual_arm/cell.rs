@@ -1,6 +1,6 @@
 //! The dual-arm cell (section 5.3.2): two arms of Panda proportions facing
 //! each other across a table, a wall on the table, and a box lying flat
-//! against the wall with its graspable faces (top and bottom, 5 cm apart)
+//! against the wall with its graspable faces (top and bottom, 4 cm apart)
 //! out of the gripper's reach. One rapier world; the arms are multibody
 //! chains on fixed bases, driven by joint torques.
 //!
@@ -33,7 +33,7 @@ pub struct CellConfig {
     pub wall_y: f64,
     pub wall_height: f64,
     /// Box edge lengths along x, y (towards the wall) and z, m (0.20,
-    /// 0.12, 0.05: the 5 cm thickness is the only width the 8 cm gripper
+    /// 0.12, 0.04: the 4 cm thickness is the only width the 8 cm gripper
     /// stroke spans).
     pub box_size: [f64; 3],
     /// Box mass, kg (0.3; randomised 0.2 to 0.5).
@@ -54,7 +54,7 @@ impl Default for CellConfig {
             arm_spacing: 0.9,
             wall_y: 0.30,
             wall_height: 0.20,
-            box_size: [0.20, 0.12, 0.05],
+            box_size: [0.20, 0.12, 0.04],
             box_mass: 0.3,
             box_x: 0.0,
             friction: 0.6,
@@ -101,7 +101,8 @@ struct ArmRt {
     /// The flange body (link 7) and the arm's base pose in the world.
     flange: RigidBodyHandle,
     base: Pose,
-    colliders: Vec<ColliderHandle>,
+    /// Every collider of the arm with its link's name.
+    colliders: Vec<(String, ColliderHandle)>,
 }
 
 /// The world of the cell.
@@ -264,9 +265,37 @@ impl Cell {
         })
     }
 
-    /// The colliders of one arm, for contact queries.
-    pub fn arm_colliders(&self, side: Side) -> &[ColliderHandle] {
+    /// The colliders of one arm with their links' names.
+    pub fn arm_colliders(&self, side: Side) -> &[(String, ColliderHandle)] {
         &self.arms[side as usize].colliders
+    }
+
+    /// Whether the box touches a collider of `side`'s arm whose link name
+    /// ends with `link` (`finger_left`, `ee`, `hand`, ...): any contact
+    /// point at zero or negative distance.
+    pub fn touches_object(&self, side: Side, link: &str) -> bool {
+        let object = self.pw.bodies[self.object].colliders()[0];
+        self.arms[side as usize].colliders.iter().filter(|(n, _)| n.ends_with(link)).any(|&(_, c)| {
+            self.pw
+                .narrow_phase
+                .contact_pair(c, object)
+                .is_some_and(|pair| pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0)))
+        })
+    }
+
+    /// A recorder of this cell (call after placing the arms): both arms'
+    /// links, the box as the object, table and wall once.
+    pub fn recorder(&self, title: &str, series: &[(&str, &str, &str)]) -> Result<crate::Recorder, SimError> {
+        let mut moving: Vec<(String, crate::ShapeRole, ColliderHandle)> = Vec::new();
+        for arm in &self.arms {
+            moving.extend(arm.colliders.iter().map(|(n, h)| (n.clone(), crate::ShapeRole::Link, *h)));
+        }
+        let object = self.pw.bodies[self.object].colliders()[0];
+        moving.push(("box".into(), crate::ShapeRole::Object, object));
+        let mut r = crate::Recorder::from_physics(&self.pw, &moving, title, 25.0, series)?;
+        let p = self.object_pose().translation;
+        r.set_camera(crate::Camera { target: [p.x as f64, p.y as f64, 0.1], distance: 1.1 });
+        Ok(r)
     }
 
     pub fn physics(&self) -> &PhysicsWorld {
@@ -290,6 +319,7 @@ fn insert_arm(pw: &mut PhysicsWorld, model: &ArmModel, base: Pose, config: &Cell
         ..UrdfLoaderOptions::default()
     };
     let robot = UrdfRobot::from_robot(model.urdf(), options, std::path::Path::new("."));
+    let names: Vec<String> = robot.links.iter().map(|l| model.urdf().links[l.urdf_link_index].name.clone()).collect();
     let handles = robot.insert_using_multibody_joints(
         &mut pw.bodies,
         &mut pw.colliders,
@@ -310,6 +340,11 @@ fn insert_arm(pw: &mut PhysicsWorld, model: &ArmModel, base: Pose, config: &Cell
         joints.push((h, handles.joints[k].link1, handles.joints[k].link2, axis, j.prismatic));
     }
     let flange = joints[ARM_JOINTS - 1].2;
-    let colliders = handles.links.iter().flat_map(|l| l.colliders.iter().map(|c| c.handle)).collect();
+    let colliders = handles
+        .links
+        .iter()
+        .zip(names)
+        .flat_map(|(l, name)| l.colliders.iter().map(move |c| (name.clone(), c.handle)))
+        .collect();
     Ok(ArmRt { joints, flange, base, colliders })
 }

@@ -8,20 +8,27 @@ use super::arm::{ARM_JOINTS, ArmModel};
 use super::cell::{Cell, Side};
 use crate::SimError;
 
-/// Joint-impedance gains of the arm joints (N m/rad, N m s/rad), stiff near
-/// the base, soft at the wrist: explicit PD at 400 Hz stays stable while
+/// Joint-impedance gains of the arm joints (N m/rad, N m s/rad), stiffer
+/// near the base than at the wrist: explicit PD at 400 Hz stays stable while
 /// `kd dt / I` < 2 and `kp dt^2 / I` < 1 for the joint's inertia I.
-const KP: [f64; ARM_JOINTS] = [300.0, 300.0, 300.0, 300.0, 60.0, 40.0, 15.0];
-const KD: [f64; ARM_JOINTS] = [15.0, 15.0, 15.0, 15.0, 2.0, 1.5, 0.6];
+/// The pregrasp arm is compliant, so that pressing into the box is a force
+/// (its tilt works by that press); the grasp arm is stiff, to place the
+/// fingers within millimetres.
+const KP_COMPLIANT: [f64; ARM_JOINTS] = [300.0, 300.0, 300.0, 300.0, 60.0, 40.0, 15.0];
+const KD_COMPLIANT: [f64; ARM_JOINTS] = [15.0, 15.0, 15.0, 15.0, 2.0, 1.5, 0.6];
+const KP_STIFF: [f64; ARM_JOINTS] = [600.0, 600.0, 600.0, 600.0, 200.0, 200.0, 100.0];
+const KD_STIFF: [f64; ARM_JOINTS] = [30.0, 30.0, 30.0, 30.0, 4.0, 4.0, 1.0];
 /// Finger gains (N/m, N s/m): a 15 g finger.
 const FINGER_KP: f64 = 400.0;
 const FINGER_KD: f64 = 3.0;
 
 /// The PD joints of one arm model: its limits from the URDF (targets
 /// inside the joint range, torques within effort, targets changing no
-/// faster than the joint's speed limit).
+/// faster than the joint's speed limit); the compliant gains for an arm
+/// without fingers, the stiff ones for the one with a hand.
 pub fn arm_joint_configs(model: &ArmModel) -> Vec<JointConfig> {
-    let arm = model.joints().iter().zip(KP.iter().zip(KD)).map(|(j, (&kp, kd))| (j, kp, kd));
+    let (kp, kd) = if model.fingers().is_some() { (KP_STIFF, KD_STIFF) } else { (KP_COMPLIANT, KD_COMPLIANT) };
+    let arm = model.joints().iter().zip(kp.into_iter().zip(kd)).map(|(j, (kp, kd))| (j, kp, kd));
     let fingers = model.fingers().into_iter().flatten().map(|j| (j, FINGER_KP, FINGER_KD));
     arm.chain(fingers)
         .map(|(j, kp, kd)| JointConfig {

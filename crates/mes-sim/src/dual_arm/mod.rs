@@ -1,15 +1,23 @@
 //! The dual-arm cell of section 5.3.2: two arms of Franka Panda proportions
 //! ([`ArmModel`], with damped-least-squares IK) facing each other across a
 //! table, a wall and a box ([`Cell`]), each arm held by the 400 Hz PD loop
-//! of mes-pd ([`ArmControl`]).
+//! of mes-pd ([`ArmControl`]), and a scripted controller that tilts the box
+//! against the wall and grasps and lifts it ([`BaselineDualArm`],
+//! [`run_baseline`]).
 
 mod arm;
+mod baseline;
 mod cell;
 mod control;
+mod rollout;
 
 pub use arm::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
+pub use baseline::{BaselineConfig, BaselineDualArm, Phase, ToolMapper, ToolTarget};
 pub use cell::{Cell, CellConfig, Side};
 pub use control::{ArmControl, arm_joint_configs};
+pub use rollout::{
+    DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline,
+};
 
 #[cfg(test)]
 mod tests;
