@@ -1,9 +1,11 @@
 //! Criterion bench of one SAC gradient update: observation 48, action 12,
 //! 256x256 networks, batch 256 (the quadruped's sizes). Ids fixed so
 //! results compare over time: `v_t1`, `v_t2` (paper variant, 1 and 2
-//! threads), `twinq_t1`, `twinq_t2` (V-less variant).
+//! threads), `twinq_t1`, `twinq_t2` (V-less variant); `_bf16` after an id:
+//! the same with `sac.precision = "bf16"`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use mes_nn::Precision;
 use mes_nn::{Tensor, seeded_rng, set_threads, uniform};
 use mes_sac::{Batch, Sac, SacConfig, Variant};
 
@@ -24,11 +26,16 @@ fn sac_update(c: &mut Criterion) {
     let mut group = c.benchmark_group("sac_update");
     for (name, variant) in [("v", Variant::ValueNet), ("twinq", Variant::TwinQ)] {
         for threads in [1, 2] {
-            set_threads(threads);
-            let config = SacConfig { variant, ..SacConfig::default() };
-            let mut rng = seeded_rng(0);
-            let mut sac = Sac::new(config, 48, 12, &mut rng).unwrap();
-            group.bench_function(format!("{name}_t{threads}"), |b| b.iter(|| sac.update(&batch, &mut rng).unwrap()));
+            for precision in [Precision::F32, Precision::Bf16] {
+                set_threads(threads);
+                let config = SacConfig { variant, precision, ..SacConfig::default() };
+                let mut rng = seeded_rng(0);
+                let mut sac = Sac::new(config, 48, 12, &mut rng).unwrap();
+                let suffix = if precision == Precision::Bf16 { "_bf16" } else { "" };
+                group.bench_function(format!("{name}_t{threads}{suffix}"), |b| {
+                    b.iter(|| sac.update(&batch, &mut rng).unwrap())
+                });
+            }
         }
     }
     set_threads(1);

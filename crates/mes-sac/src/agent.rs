@@ -1,6 +1,10 @@
 //! The SAC agent: networks, optimisers, temperature, and one gradient update.
 
-use mes_nn::{Activation, Adam, AdamConfig, Mlp, MlpConfig, Module, Network, Rng, Tensor, TensorPool, polyak_update};
+use std::sync::Once;
+
+use mes_nn::{
+    Activation, Adam, AdamConfig, Mlp, MlpConfig, Module, Network, Precision, Rng, Tensor, TensorPool, polyak_update,
+};
 use rand_distr::{Distribution, StandardNormal};
 
 mod split;
@@ -120,6 +124,10 @@ impl Sac {
     /// Seeded networks for an env with these observation and action widths.
     pub fn new(config: SacConfig, obs_dim: usize, act_dim: usize, rng: &mut Rng) -> Result<Self, SacError> {
         config.validate()?;
+        if config.precision == Precision::Bf16 {
+            static SAID: Once = Once::new();
+            SAID.call_once(|| eprintln!("sac.precision = \"bf16\": products on {}", mes_nn::bf16_path()));
+        }
         let actor = PolicyNet::new(&config, obs_dim, act_dim, rng)?;
         let q1 = Mlp::new(mlp_config(&config, obs_dim + act_dim, 1), rng)?;
         let q2 = Mlp::new(mlp_config(&config, obs_dim + act_dim, 1), rng)?;
@@ -381,7 +389,19 @@ impl Sac {
     /// with and the critics' target, to check the update against another
     /// implementation (`examples/sb3_crosscheck.rs`); the update then runs
     /// on one thread (the two-thread one gives the same bits).
+    ///
+    /// Every product of the update runs in `config.precision`.
     pub fn update_with_noise(
+        &mut self,
+        batch: &Batch,
+        eps: &Tensor,
+        eps_next: &Tensor,
+        trace: Option<&mut UpdateTrace>,
+    ) -> Result<UpdateStats, SacError> {
+        mes_nn::with_precision(self.config.precision, || self.update_in_precision(batch, eps, eps_next, trace))
+    }
+
+    fn update_in_precision(
         &mut self,
         batch: &Batch,
         eps: &Tensor,

@@ -5,7 +5,7 @@
 //! temperature from 1.0 with target entropy -dim(A)), with the paper's
 //! V-network variant; the learning-start default is SB3's 100 steps.
 
-use mes_nn::MoeBlend;
+use mes_nn::{MoeBlend, Precision};
 use serde::{Deserialize, Serialize};
 
 use crate::SacError;
@@ -102,6 +102,12 @@ pub struct SacConfig {
     /// to their stage-1 values, `expert_anchor ||theta_e - theta_e0||^2` in
     /// the actor loss (a trust region in weight space); 0 (default) off.
     pub expert_anchor: f64,
+    /// The matrix products of the update (`Sac::update`): `"f32"`
+    /// (default) or `"bf16"` (inputs rounded to bfloat16, sums in f32, on
+    /// AMX tiles where the CPU has them, see `mes_nn::bf16_path`; weights,
+    /// Adam and all element-wise work stay f32). Acting stays f32. Results
+    /// differ between the two, and between bf16 paths.
+    pub precision: Precision,
 }
 
 /// The actions that fill the replay buffer before learning starts.
@@ -141,6 +147,7 @@ impl Default for SacConfig {
             bc_weight: 0.0,
             freeze_experts: false,
             expert_anchor: 0.0,
+            precision: Precision::F32,
         }
     }
 }
@@ -274,5 +281,22 @@ impl TrainConfig {
             return Err(config_error("train.eval_episodes", 0, "must be positive when evaluating"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn precision_is_f32_unless_set_and_only_f32_or_bf16() {
+        assert_eq!(SacConfig::default().precision, Precision::F32);
+        let bf16: SacConfig = toml::from_str("precision = \"bf16\"").unwrap();
+        assert_eq!(bf16.precision, Precision::Bf16);
+        assert!(bf16.validate().is_ok());
+        let err = toml::from_str::<SacConfig>("precision = \"fp16\"").unwrap_err().to_string();
+        assert!(err.contains("fp16") && err.contains("bf16"), "{err}");
+        let back: SacConfig = toml::from_str(&toml::to_string(&bf16).unwrap()).unwrap();
+        assert_eq!(back, bf16);
     }
 }

@@ -2,7 +2,7 @@
 //! split tapes (`Sac::threads`) and halved products, Adam and Polyak steps
 //! and element-wise passes (`mes_nn::set_threads`).
 
-use mes_nn::{Module, Tensor, seeded_rng, uniform};
+use mes_nn::{Bf16Path, Module, Precision, Tensor, seeded_rng, uniform};
 
 use super::Sac;
 use crate::{Batch, SacConfig, Variant};
@@ -42,7 +42,11 @@ fn fingerprint(sac: &Sac) -> Vec<u32> {
 }
 
 fn run(variant: Variant, smoothness: f64, threads: usize) -> (Vec<u32>, Vec<String>) {
-    let config = SacConfig { variant, smoothness, ..SacConfig::default() };
+    run_in(Precision::F32, variant, smoothness, threads)
+}
+
+fn run_in(precision: Precision, variant: Variant, smoothness: f64, threads: usize) -> (Vec<u32>, Vec<String>) {
+    let config = SacConfig { variant, smoothness, precision, ..SacConfig::default() };
     let mut rng = seeded_rng(3);
     let mut sac = Sac::new(config, OBS, ACT, &mut rng).unwrap();
     sac.threads = threads;
@@ -70,6 +74,21 @@ fn two_threads_give_the_one_thread_result_bit_for_bit() {
                 one.0.len()
             );
         }
+    }
+}
+
+/// `sac.precision = "bf16"`: the same seed gives the same bits, on one
+/// thread or two (the split tapes run their products in bf16 too), and
+/// numbers of their own where the CPU has bf16 products.
+#[test]
+fn bf16_updates_are_deterministic_and_thread_independent() {
+    for variant in [Variant::ValueNet, Variant::TwinQ] {
+        let one = run_in(Precision::Bf16, variant, 0.0, 1);
+        assert_eq!(one, run_in(Precision::Bf16, variant, 0.0, 1), "{variant:?}: rerun differs");
+        assert_eq!(one, run_in(Precision::Bf16, variant, 0.0, 2), "{variant:?}: two threads differ");
+        let f32 = run(variant, 0.0, 1);
+        assert_eq!(one == f32, mes_nn::bf16_path() == Bf16Path::F32, "{variant:?}: bf16 against f32");
+        assert!(one.1.iter().all(|s| !s.contains("NaN") && !s.contains("inf")), "{variant:?}: {:?}", one.1);
     }
 }
 
