@@ -4,7 +4,8 @@
 //! Networks are the paper's: gate and experts 48-256-256, expert output
 //! 12, ReLU; one thread. `matmul/f32_256` and `matmul/bf16_256`: one
 //! 256 x 256 x 256 product from f32 inputs (the bf16 one rounds and packs
-//! both operands on every call), on one thread.
+//! both operands on every call), on one thread. `_bf16` after an id: the
+//! same in `Precision::Bf16`.
 
 use std::hint::black_box;
 
@@ -48,6 +49,9 @@ fn multi_expert_group<N>(
         group.bench_function(format!("n{n}_b1"), |b| b.iter(|| forward_one(black_box(x.row(0)), &mut out)));
         let mut pool = TensorPool::new();
         group.bench_function(format!("n{n}_b256"), |b| b.iter(|| b256(&net, black_box(&x), &mut pool)));
+        group.bench_function(format!("n{n}_b256_bf16"), |b| {
+            with_precision(Precision::Bf16, || b.iter(|| b256(&net, black_box(&x), &mut pool)))
+        });
     }
     group.finish();
 }

@@ -19,6 +19,7 @@ use faer::{Accum, MatMut, MatRef, Par};
 
 use std::any::Any;
 
+use crate::bf16::Start;
 use crate::{Precision, Scalar, Tensor};
 
 static THREADS: AtomicUsize = AtomicUsize::new(1);
@@ -106,18 +107,9 @@ pub(crate) fn matmul<T: Scalar>(
     accumulate: bool,
     precision: Precision,
 ) {
-    if precision == Precision::Bf16 {
-        let path = crate::bf16_path();
-        let k = a.view().ncols();
-        let (m, n) = dst.shape();
-        if path != crate::Bf16Path::F32
-            && crate::bf16::worth_bf16(m, k, n)
-            && let (Some(dst), Some(a), Some(b)) =
-                ((dst as &mut dyn Any).downcast_mut::<Tensor<f32>>(), a.as_f32(), b.as_f32())
-        {
-            crate::bf16::product(dst, a, b, accumulate, path);
-            return;
-        }
+    let start = if accumulate { Start::Dst } else { Start::Zero };
+    if precision == Precision::Bf16 && in_bf16(dst, a, b, start) {
+        return;
     }
     let (a, b) = (a.view(), b.view());
     let (m, n) = dst.shape();
@@ -131,6 +123,45 @@ pub(crate) fn matmul<T: Scalar>(
     );
     let plan = plan_for(m * n * a.ncols(), m, n);
     run(MatMut::from_row_major_slice_mut(dst.data_mut(), m, n), a, b, accumulate, plan);
+}
+
+/// `dst = bias + x * w`, the `1 x n` row `bias` in every row, in `precision`.
+pub(crate) fn linear<T: Scalar>(
+    dst: &mut Tensor<T>,
+    x: Operand<'_, T>,
+    w: Operand<'_, T>,
+    bias: &Tensor<T>,
+    precision: Precision,
+) {
+    if precision == Precision::Bf16 {
+        let bias32 = (bias as &dyn Any).downcast_ref::<Tensor<f32>>();
+        if let Some(bias) = bias32
+            && in_bf16(dst, x, w, Start::Bias(bias.data()))
+        {
+            return;
+        }
+    }
+    for r in 0..dst.rows() {
+        dst.row_mut(r).copy_from_slice(bias.data());
+    }
+    matmul(dst, x, w, true, Precision::F32);
+}
+
+/// Runs the product in bf16 if `T` is f32, the CPU has bf16 products and
+/// the shape is worth it; says whether it did.
+fn in_bf16<T: Scalar>(dst: &mut Tensor<T>, a: Operand<'_, T>, b: Operand<'_, T>, start: Start<'_>) -> bool {
+    let path = crate::bf16_path();
+    let k = a.view().ncols();
+    let (m, n) = dst.shape();
+    if path != crate::Bf16Path::F32
+        && crate::bf16::worth_bf16(m, k, n)
+        && let (Some(dst), Some(a), Some(b)) =
+            ((dst as &mut dyn Any).downcast_mut::<Tensor<f32>>(), a.as_f32(), b.as_f32())
+    {
+        crate::bf16::product(dst, a, b, start, path);
+        return true;
+    }
+    false
 }
 
 fn run<T: Scalar>(dst: MatMut<'_, T>, a: MatRef<'_, T>, b: MatRef<'_, T>, accumulate: bool, plan: Plan) {

@@ -94,6 +94,17 @@ fn check_block(a: &[u32], b: &[u32], kbs: usize, c: &[f32], ldc: usize) {
     assert!(ldc >= BLOCK && c.len() >= (BLOCK - 1) * ldc + BLOCK, "bf16 block: short output");
 }
 
+/// Where a block's f32 sums start.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Load<'a> {
+    /// At zero: `C = A B`.
+    Zero,
+    /// At the block's values in `c`: `C += A B`.
+    Out,
+    /// At these 32 values in every row (a bias row): `C = bias + A B`.
+    Rows(&'a [f32; BLOCK]),
+}
+
 /// The tile configuration is loaded while this lives, on this thread (so
 /// it is neither `Send` nor `Sync`); dropping it releases the tiles.
 #[derive(Debug)]
@@ -136,9 +147,9 @@ impl AmxTiles {
 
     /// `C (+)= A B` for one 32 x 32 block: `a` holds the block's two tile
     /// rows of packed A (`kbs` tiles each, the second after the first), `b`
-    /// its two tile columns of packed B; `c` the block at row stride `ldc`;
-    /// `load` adds onto `c`, else `c` is overwritten.
-    pub(super) fn block(&self, a: &[u32], b: &[u32], kbs: usize, c: &mut [f32], ldc: usize, load: bool) {
+    /// its two tile columns of packed B; `c` the block at row stride `ldc`,
+    /// overwritten with the sums started as `load` says.
+    pub(super) fn block(&self, a: &[u32], b: &[u32], kbs: usize, c: &mut [f32], ldc: usize, load: Load<'_>) {
         check_block(a, b, kbs, c, ldc);
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the configuration is loaded (`self` exists on this
@@ -166,21 +177,31 @@ impl Drop for AmxTiles {
 /// thread; `a` and `b` hold `2 * kbs` tiles each; `c` is valid for 32 rows
 /// of 32 f32 at a stride of `ldc` elements.
 #[cfg(target_arch = "x86_64")]
-unsafe fn amx_block(a: *const u32, b: *const u32, kbs: usize, c: *mut f32, ldc: usize, load: bool) {
+unsafe fn amx_block(a: *const u32, b: *const u32, kbs: usize, c: *mut f32, ldc: usize, load: Load<'_>) {
     let (tile_stride, c_stride) = (TILE * 4, ldc * 4);
     // SAFETY: in bounds by the contract (row 16, column 16 of the block).
     let (c01, c10) = unsafe { (c.add(TILE), c.add(TILE * ldc)) };
     // SAFETY: likewise.
     let c11 = unsafe { c10.add(TILE) };
-    if load {
-        // SAFETY: 16 rows of 64 bytes at each corner, inside `c`.
+    let start = match load {
+        Load::Zero => None,
+        Load::Out => Some((c.cast_const(), c01.cast_const(), c10.cast_const(), c11.cast_const(), c_stride)),
+        // Row stride 0: every row of the tile reads the same 16 values.
+        Load::Rows(row) => {
+            let (left, right) = (row.as_ptr(), row[TILE..].as_ptr());
+            Some((left, right, left, right, 0))
+        }
+    };
+    if let Some((s00, s01, s10, s11, stride)) = start {
+        // SAFETY: 16 rows of 64 bytes at each corner, inside `c` (`Out`),
+        // or the same 64 bytes 16 times, inside the row (`Rows`).
         unsafe {
             std::arch::asm!(
                 "tileloadd tmm0, [{c00} + {s}*1]",
                 "tileloadd tmm1, [{c01} + {s}*1]",
                 "tileloadd tmm2, [{c10} + {s}*1]",
                 "tileloadd tmm3, [{c11} + {s}*1]",
-                c00 = in(reg) c, c01 = in(reg) c01, c10 = in(reg) c10, c11 = in(reg) c11, s = in(reg) c_stride,
+                c00 = in(reg) s00, c01 = in(reg) s01, c10 = in(reg) s10, c11 = in(reg) s11, s = in(reg) stride,
                 options(nostack, readonly, preserves_flags),
             );
         }
@@ -241,7 +262,7 @@ unsafe fn amx_block(a: *const u32, b: *const u32, kbs: usize, c: *mut f32, ldc: 
 ///
 /// # Panics
 /// Where the CPU lacks AVX512-BF16 (callers check [`avx512_bf16_usable`]).
-pub(super) fn avx512_block(a: &[u32], b: &[u32], kbs: usize, c: &mut [f32], ldc: usize, load: bool) {
+pub(super) fn avx512_block(a: &[u32], b: &[u32], kbs: usize, c: &mut [f32], ldc: usize, load: Load<'_>) {
     check_block(a, b, kbs, c, ldc);
     assert!(avx512_bf16_usable(), "AVX512-BF16 kernel on a CPU without it");
     #[cfg(target_arch = "x86_64")]
@@ -256,7 +277,7 @@ pub(super) fn avx512_block(a: &[u32], b: &[u32], kbs: usize, c: &mut [f32], ldc:
 /// AVX512F and AVX512-BF16 are present; the pointers are as for [`amx_block`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bf16")]
-unsafe fn avx512_kernel(a: *const u32, b: *const u32, kbs: usize, c: *mut f32, ldc: usize, load: bool) {
+unsafe fn avx512_kernel(a: *const u32, b: *const u32, kbs: usize, c: *mut f32, ldc: usize, load: Load<'_>) {
     const ROWS: usize = 8;
     for group in 0..BLOCK / ROWS {
         // SAFETY (all offsets below): inside the tiles and the block, by
@@ -264,10 +285,18 @@ unsafe fn avx512_kernel(a: *const u32, b: *const u32, kbs: usize, c: *mut f32, l
         let at = unsafe { a.add((group / 2) * kbs * TILE_DWORDS + (group % 2) * ROWS * TILE) };
         let cg = unsafe { c.add(group * ROWS * ldc) };
         let mut acc: [[__m512; 2]; ROWS] = [[_mm512_setzero_ps(); 2]; ROWS];
-        if load {
-            for (r, row) in acc.iter_mut().enumerate() {
-                // SAFETY: row `r` of this group, columns 0..32.
-                unsafe { *row = [_mm512_loadu_ps(cg.add(r * ldc)), _mm512_loadu_ps(cg.add(r * ldc + TILE))] };
+        match load {
+            Load::Zero => {}
+            Load::Out => {
+                for (r, row) in acc.iter_mut().enumerate() {
+                    // SAFETY: row `r` of this group, columns 0..32.
+                    unsafe { *row = [_mm512_loadu_ps(cg.add(r * ldc)), _mm512_loadu_ps(cg.add(r * ldc + TILE))] };
+                }
+            }
+            Load::Rows(values) => {
+                // SAFETY: the 32 values of the row.
+                let start = unsafe { [_mm512_loadu_ps(values.as_ptr()), _mm512_loadu_ps(values.as_ptr().add(TILE))] };
+                acc = [start; ROWS];
             }
         }
         for kb in 0..kbs {
@@ -312,12 +341,21 @@ pub(super) fn simd_pack_usable() -> bool {
     false
 }
 
-/// A stored row-major matrix the packers read: `rows` rows of `ld` values.
+/// A window of a stored row-major matrix, as the packers read it: `rows`
+/// rows of `cols` values, row `r` starting at `r * ld` in `data`.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Stored<'a> {
     pub data: &'a [f32],
     pub rows: usize,
+    pub cols: usize,
     pub ld: usize,
+}
+
+impl Stored<'_> {
+    /// Whether `data` holds every row of the window (checked before any raw read).
+    fn holds_its_rows(&self) -> bool {
+        self.cols <= self.ld && (self.rows == 0 || self.data.len() >= (self.rows - 1) * self.ld + self.cols)
+    }
 }
 
 /// One tile of packed pairs from 16 runs of 32 values: run `l` is stored
@@ -328,7 +366,7 @@ pub(super) struct Stored<'a> {
 /// # Panics
 /// Without AVX512F/BW/BF16 ([`simd_pack_usable`]), or with `tile` shorter than a tile.
 pub(super) fn tile_from_runs(src: Stored<'_>, row0: usize, col0: usize, transpose: bool, tile: &mut [u32]) {
-    assert!(simd_pack_usable() && tile.len() >= TILE_DWORDS && src.data.len() >= src.rows * src.ld);
+    assert!(simd_pack_usable() && tile.len() >= TILE_DWORDS && src.holds_its_rows());
     #[cfg(target_arch = "x86_64")]
     // SAFETY: the features are present (checked above); `simd` reads only
     // in-bounds lanes (masked loads) and writes inside `tile`.
@@ -345,7 +383,7 @@ pub(super) fn tile_from_runs(src: Stored<'_>, row0: usize, col0: usize, transpos
 /// # Panics
 /// As [`tile_from_runs`].
 pub(super) fn tile_from_pairs(src: Stored<'_>, row0: usize, col0: usize, transpose: bool, tile: &mut [u32]) {
-    assert!(simd_pack_usable() && tile.len() >= TILE_DWORDS && src.data.len() >= src.rows * src.ld);
+    assert!(simd_pack_usable() && tile.len() >= TILE_DWORDS && src.holds_its_rows());
     #[cfg(target_arch = "x86_64")]
     // SAFETY: as in `tile_from_runs`.
     unsafe {
@@ -362,24 +400,25 @@ mod simd {
     /// Stored row `r`, columns `c0..c0 + 16`, zeros outside the matrix.
     ///
     /// # Safety
-    /// `src.data` holds `src.rows * src.ld` values.
+    /// `src` holds its rows (`Stored::holds_its_rows`).
     #[target_feature(enable = "avx512f")]
     unsafe fn load16(src: Stored<'_>, r: usize, c0: usize) -> __m512 {
-        if r >= src.rows || c0 >= src.ld {
+        if r >= src.rows || c0 >= src.cols {
             return _mm512_setzero_ps();
         }
-        let valid = (src.ld - c0).min(TILE);
+        let valid = (src.cols - c0).min(TILE);
         let mask = if valid == TILE { u16::MAX } else { (1u16 << valid) - 1 };
-        // SAFETY: row `r` starts at `r * ld`; lanes `0..valid` lie in that
-        // row and the masked-off lanes are not read.
+        // SAFETY: row `r` starts at `r * ld`; lanes `0..valid` lie in its
+        // `cols` values (in `data` by the contract) and the masked-off lanes
+        // are not read.
         unsafe { _mm512_maskz_loadu_ps(mask, src.data.as_ptr().add(r * src.ld + c0)) }
     }
 
     /// One tile (see `tile_from_runs` / `tile_from_pairs`).
     ///
     /// # Safety
-    /// AVX512F, BW and BF16 are present; `src.data` holds `src.rows * src.ld`
-    /// values; `tile` holds 256.
+    /// AVX512F, BW and BF16 are present; `src` holds its rows; `tile`
+    /// holds 256.
     #[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
     pub(super) unsafe fn tile(
         src: Stored<'_>,

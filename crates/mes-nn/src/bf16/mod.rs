@@ -34,7 +34,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::Tensor;
 use crate::matmul::Operand;
-use pack::{BLOCK, Dims, TILE_DWORDS};
+use arch::Load;
+use pack::{BLOCK, Dims, Side, TILE_DWORDS};
 
 /// The arithmetic of matrix products.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -146,28 +147,57 @@ thread_local! {
     static PACKED: Cell<(Vec<u32>, Vec<u32>)> = const { Cell::new((Vec::new(), Vec::new())) };
 }
 
-/// `dst = a b` or, with `accumulate`, `dst += a b`, on `path` (which must
-/// be [`Bf16Path::available`]).
+/// `dst = a b`, `dst += a b` or `dst = bias + a b`, as `start` says, on
+/// `path` (which must be [`Bf16Path::available`]). With [`crate::threads`] above one, a
+/// product of at least [`crate::matmul::SPLIT_MIN_MACS`] multiply-adds and
+/// 64 rows runs as two row halves on the lanes of [`crate::join`]; each
+/// output element is computed alike either way (tested).
 pub(crate) fn product(
     dst: &mut Tensor<f32>,
     a: Operand<'_, f32>,
     b: Operand<'_, f32>,
-    accumulate: bool,
+    start: Start<'_>,
     path: Bf16Path,
 ) {
-    let ((m, k), (kb, n)) = (pack::shape(a), pack::shape(b));
-    assert!(dst.shape() == (m, n) && k == kb, "bf16 matmul: ({m}x{k}) * ({kb}x{n}) into {:?}", dst.shape());
     assert!(path.available(), "bf16 matmul on {path}, which this machine lacks");
     if path == Bf16Path::F32 {
+        let accumulate = !matches!(start, Start::Zero);
+        if let Start::Bias(bias) = start {
+            fill_rows(dst.data_mut(), bias);
+        }
         crate::matmul::matmul(dst, a, b, accumulate, crate::Precision::F32);
+        return;
+    }
+    let (a, b) = (Side::of(a), Side::of(b));
+    let ((m, k), (kb, n)) = (a.shape(), b.shape());
+    assert!(dst.shape() == (m, n) && k == kb, "bf16 matmul: ({m}x{k}) * ({kb}x{n}) into {:?}", dst.shape());
+    let split = crate::threads() > 1 && m >= 64 && m * k * n >= crate::matmul::SPLIT_MIN_MACS;
+    product_rows(dst.data_mut(), (a, b), start, path, split);
+    crate::matmul::clear_upper_vector_state();
+}
+
+/// [`product`] into the rows `dst` (`m x n`, row-major), in two halves
+/// (a multiple of 16 rows, so the halves keep whole tiles) with `split`.
+fn product_rows(dst: &mut [f32], (a, b): (Side<'_>, Side<'_>), start: Start<'_>, path: Bf16Path, split: bool) {
+    let ((m, k), (_, n)) = (a.shape(), b.shape());
+    if split {
+        let h = m / 32 * 16;
+        let (top, bottom) = dst.split_at_mut(h * n);
+        let (a_top, a_bottom) = (a.rows(0, h), a.rows(h, m));
+        crate::join(
+            || product_rows(top, (a_top, b), start, path, false),
+            || product_rows(bottom, (a_bottom, b), start, path, false),
+        );
         return;
     }
     if m == 0 || n == 0 {
         return;
     }
     if k == 0 {
-        if !accumulate {
-            dst.data_mut().fill(0.0);
+        match start {
+            Start::Zero => dst.fill(0.0),
+            Start::Dst => {}
+            Start::Bias(bias) => fill_rows(dst, bias),
         }
         return;
     }
@@ -178,34 +208,51 @@ pub(crate) fn product(
     pack::pack_a(a, dims, pa, packer);
     let pb = pack::aligned(&mut b_buf, dims.b_len());
     pack::pack_b(b, dims, pb, packer);
-    let c = dst.data_mut();
     match path {
         Bf16Path::Amx => {
             let tiles = arch::AmxTiles::begin().expect("AMX is available");
-            for_blocks(dims, (pa, pb), c, accumulate, |a, b, c, ldc, load| tiles.block(a, b, dims.kbs, c, ldc, load));
+            for_blocks(dims, (pa, pb), dst, start, |a, b, c, ldc, load| tiles.block(a, b, dims.kbs, c, ldc, load));
         }
         Bf16Path::Avx512Bf16 => {
-            for_blocks(dims, (pa, pb), c, accumulate, |a, b, c, ldc, load| {
+            for_blocks(dims, (pa, pb), dst, start, |a, b, c, ldc, load| {
                 arch::avx512_block(a, b, dims.kbs, c, ldc, load)
             });
         }
-        Bf16Path::F32 => unreachable!("handled above"),
+        Bf16Path::F32 => unreachable!("f32 runs through faer"),
     }
     PACKED.set((a_buf, b_buf));
-    crate::matmul::clear_upper_vector_state();
+}
+
+/// Every row of `dst` set to `row`.
+fn fill_rows(dst: &mut [f32], row: &[f32]) {
+    for r in dst.chunks_exact_mut(row.len().max(1)) {
+        r.copy_from_slice(row);
+    }
+}
+
+/// Where a product's sums start.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Start<'a> {
+    /// `dst = a b`.
+    Zero,
+    /// `dst += a b`.
+    Dst,
+    /// `dst = bias + a b` with the `1 x n` row `bias` in every row (read
+    /// by the kernel directly: no pass that copies it into `dst` first).
+    Bias(&'a [f32]),
 }
 
 /// Runs `kernel(a_block, b_block, c, ldc, load)` over the 32 x 32 blocks
-/// of the output, column blocks outer (a block column of B, `2 kbs` KiB,
-/// stays in L1 while A streams). Whole blocks are computed in place;
+/// of the output, row blocks outer (a block row of packed A, `2 kbs` KiB,
+/// stays in L1 while B streams). Whole blocks are computed in place;
 /// blocks cut by the edge of the output go through a 32 x 32 scratch
 /// block, so the kernel never sees a partial block.
 fn for_blocks(
     dims: Dims,
     (pa, pb): (&[u32], &[u32]),
     dst: &mut [f32],
-    accumulate: bool,
-    mut kernel: impl FnMut(&[u32], &[u32], &mut [f32], usize, bool),
+    start: Start<'_>,
+    mut kernel: impl FnMut(&[u32], &[u32], &mut [f32], usize, Load<'_>),
 ) {
     let (m, n) = (dims.m, dims.n);
     let span = 2 * dims.kbs * TILE_DWORDS;
@@ -213,23 +260,33 @@ fn for_blocks(
     struct Scratch([f32; BLOCK * BLOCK]);
     let mut scratch = Scratch([0.0; BLOCK * BLOCK]);
     let scratch = &mut scratch.0;
+    let mut bias_block;
     for bm in 0..dims.mt / 2 {
         let a = &pa[bm * span..(bm + 1) * span];
         for bn in 0..dims.nt / 2 {
             let b = &pb[bn * span..(bn + 1) * span];
             let (r0, c0) = (bm * BLOCK, bn * BLOCK);
-            if r0 + BLOCK <= m && c0 + BLOCK <= n {
-                kernel(a, b, &mut dst[r0 * n + c0..], n, accumulate);
+            let (rows, cols) = ((m - r0).min(BLOCK), (n - c0).min(BLOCK));
+            let load = match start {
+                Start::Zero => Load::Zero,
+                Start::Dst => Load::Out,
+                Start::Bias(bias) => {
+                    bias_block = [0.0; BLOCK];
+                    bias_block[..cols].copy_from_slice(&bias[c0..c0 + cols]);
+                    Load::Rows(&bias_block)
+                }
+            };
+            if rows == BLOCK && cols == BLOCK {
+                kernel(a, b, &mut dst[r0 * n + c0..], n, load);
                 continue;
             }
-            let (rows, cols) = ((m - r0).min(BLOCK), (n - c0).min(BLOCK));
             scratch.fill(0.0);
-            if accumulate {
+            if matches!(start, Start::Dst) {
                 for r in 0..rows {
                     scratch[r * BLOCK..r * BLOCK + cols].copy_from_slice(&dst[(r0 + r) * n + c0..][..cols]);
                 }
             }
-            kernel(a, b, scratch, BLOCK, accumulate);
+            kernel(a, b, scratch, BLOCK, load);
             for r in 0..rows {
                 dst[(r0 + r) * n + c0..][..cols].copy_from_slice(&scratch[r * BLOCK..r * BLOCK + cols]);
             }

@@ -85,21 +85,46 @@ impl Dims {
 
 use super::arch::{self, Stored};
 
-/// The stored (untransposed) matrix of an operand and whether it is transposed.
-fn stored(op: Operand<'_, f32>) -> (Stored<'_>, bool) {
-    let (t, transposed) = match op {
-        Operand::Plain(t) => (t, false),
-        Operand::Transposed(t) => (t, true),
-    };
-    (Stored { data: t.data(), rows: t.rows(), ld: t.cols() }, transposed)
+/// An operand: a window of its stored matrix and whether it is used transposed.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Side<'a> {
+    stored: Stored<'a>,
+    transposed: bool,
+}
+
+impl<'a> Side<'a> {
+    pub(crate) fn of(op: Operand<'a, f32>) -> Self {
+        let (t, transposed) = match op {
+            Operand::Plain(t) => (t, false),
+            Operand::Transposed(t) => (t, true),
+        };
+        Self { stored: Stored { data: t.data(), rows: t.rows(), cols: t.cols(), ld: t.cols() }, transposed }
+    }
+
+    /// Rows and columns as used.
+    pub(crate) fn shape(&self) -> (usize, usize) {
+        let s = &self.stored;
+        if self.transposed { (s.cols, s.rows) } else { (s.rows, s.cols) }
+    }
+
+    /// Rows `r0..r1` as used (columns of the stored matrix when transposed).
+    pub(crate) fn rows(self, r0: usize, r1: usize) -> Self {
+        let s = self.stored;
+        let stored = if self.transposed {
+            Stored { data: &s.data[r0.min(s.data.len())..], cols: r1 - r0, ..s }
+        } else {
+            Stored { data: &s.data[(r0 * s.ld).min(s.data.len())..], rows: r1 - r0, ..s }
+        };
+        Self { stored, ..self }
+    }
 }
 
 /// Stored row `r`, columns `c0..c0 + N`, zeros outside the matrix.
 #[inline(always)]
 fn run<const N: usize>(src: Stored<'_>, r: usize, c0: usize) -> [f32; N] {
     let mut out = [0.0f32; N];
-    if r < src.rows && c0 < src.ld {
-        let end = (c0 + N).min(src.ld);
+    if r < src.rows && c0 < src.cols {
+        let end = (c0 + N).min(src.cols);
         out[..end - c0].copy_from_slice(&src.data[r * src.ld + c0..r * src.ld + end]);
     }
     out
@@ -168,13 +193,13 @@ pub(crate) fn aligned(buf: &mut Vec<u32>, len: usize) -> &mut [u32] {
 }
 
 /// Packs the left operand of `dims` into `out` ([`Dims::a_len`] dwords).
-pub(crate) fn pack_a(a: Operand<'_, f32>, dims: Dims, out: &mut [u32], packer: Packer) {
+pub(crate) fn pack_a(a: Side<'_>, dims: Dims, out: &mut [u32], packer: Packer) {
     assert_eq!(out.len(), dims.a_len(), "packed A");
     pack(a, dims.mt, dims.kbs, out, packer, false);
 }
 
 /// Packs the right operand of `dims` into `out` ([`Dims::b_len`] dwords).
-pub(crate) fn pack_b(b: Operand<'_, f32>, dims: Dims, out: &mut [u32], packer: Packer) {
+pub(crate) fn pack_b(b: Side<'_>, dims: Dims, out: &mut [u32], packer: Packer) {
     assert_eq!(out.len(), dims.b_len(), "packed B");
     pack(b, dims.nt, dims.kbs, out, packer, true);
 }
@@ -183,8 +208,8 @@ pub(crate) fn pack_b(b: Operand<'_, f32>, dims: Dims, out: &mut [u32], packer: P
 /// stored row when A is plain, B's when B is transposed (`B[kk][j]` stored
 /// at `[j][kk]`); otherwise a tile pairs up stored rows `kk`, `kk + 1`. A
 /// transposed source is transposed back in the tile.
-fn pack(op: Operand<'_, f32>, tiles: usize, kbs: usize, out: &mut [u32], packer: Packer, is_b: bool) {
-    let (src, transposed) = stored(op);
+fn pack(op: Side<'_>, tiles: usize, kbs: usize, out: &mut [u32], packer: Packer, is_b: bool) {
+    let (src, transposed) = (op.stored, op.transposed);
     for t in 0..tiles {
         for kb in 0..kbs {
             let at = (t * kbs + kb) * TILE_DWORDS;
@@ -195,14 +220,6 @@ fn pack(op: Operand<'_, f32>, tiles: usize, kbs: usize, out: &mut [u32], packer:
                 packer.pairs(src, kb * KBLK, t * TILE, transposed, tile);
             }
         }
-    }
-}
-
-/// `m x n` of the operands, for the shape checks of the caller.
-pub(crate) fn shape(op: Operand<'_, f32>) -> (usize, usize) {
-    match op {
-        Operand::Plain(t) => t.shape(),
-        Operand::Transposed(t) => (t.cols(), t.rows()),
     }
 }
 

@@ -31,7 +31,7 @@ fn at(op: Operand<'_, f32>, i: usize, j: usize) -> f64 {
 
 /// The exact product `c0 + a b` in f64 and the per-element bound above.
 fn reference(a: Operand<'_, f32>, b: Operand<'_, f32>, c0: &Tensor<f32>, accumulate: bool) -> (Vec<f64>, Vec<f64>) {
-    let ((m, k), (_, n)) = (pack::shape(a), pack::shape(b));
+    let ((m, k), (_, n)) = (Side::of(a).shape(), Side::of(b).shape());
     let (mut exact, mut bound) = (vec![0.0; m * n], vec![0.0; m * n]);
     for i in 0..m {
         for j in 0..n {
@@ -51,13 +51,13 @@ fn reference(a: Operand<'_, f32>, b: Operand<'_, f32>, c0: &Tensor<f32>, accumul
 
 fn packed_a(op: Operand<'_, f32>, dims: Dims, packer: pack::Packer) -> Vec<u32> {
     let mut out = vec![0; dims.a_len()];
-    pack::pack_a(op, dims, &mut out, packer);
+    pack::pack_a(Side::of(op), dims, &mut out, packer);
     out
 }
 
 fn packed_b(op: Operand<'_, f32>, dims: Dims, packer: pack::Packer) -> Vec<u32> {
     let mut out = vec![0; dims.b_len()];
-    pack::pack_b(op, dims, &mut out, packer);
+    pack::pack_b(Side::of(op), dims, &mut out, packer);
     out
 }
 
@@ -76,7 +76,7 @@ fn paths() -> Vec<Bf16Path> {
 
 fn run(path: Bf16Path, a: Operand<'_, f32>, b: Operand<'_, f32>, c0: &Tensor<f32>, accumulate: bool) -> Tensor<f32> {
     let mut c = c0.clone();
-    product(&mut c, a, b, accumulate, path);
+    product(&mut c, a, b, if accumulate { Start::Dst } else { Start::Zero }, path);
     c
 }
 
@@ -198,6 +198,54 @@ fn simd_and_portable_packing_agree_bit_for_bit() {
         let simd = pack::Packer::Simd;
         assert_eq!(packed_a(Operand::Plain(&a), dims, simd), packed_a(Operand::Transposed(&at), dims, simd));
         assert_eq!(packed_b(Operand::Plain(&b), dims, simd), packed_b(Operand::Transposed(&bt), dims, simd));
+    }
+}
+
+/// Row halves (the two-thread product) give the whole product's bits,
+/// plain and transposed, for halves cut inside a 32-row block too.
+#[test]
+fn row_halves_give_the_whole_products_bits() {
+    let mut rng = seeded_rng(18);
+    for &(m, k, n) in &[(256, 256, 256), (80, 47, 33), (255, 60, 13), (64, 300, 70)] {
+        let a: Tensor<f32> = uniform(m, k, -1.0, 1.0, &mut rng);
+        let at = transposed(&a);
+        let b: Tensor<f32> = uniform(k, n, -1.0, 1.0, &mut rng);
+        let c0: Tensor<f32> = uniform(m, n, -1.0, 1.0, &mut rng);
+        for path in paths().into_iter().filter(|&p| p != Bf16Path::F32) {
+            for (x, accumulate) in [(Operand::Plain(&a), false), (Operand::Transposed(&at), true)] {
+                let sides = (Side::of(x), Side::of(Operand::Plain(&b)));
+                let (mut whole, mut halves) = (c0.clone(), c0.clone());
+                let start = if accumulate { Start::Dst } else { Start::Zero };
+                product_rows(whole.data_mut(), sides, start, path, false);
+                product_rows(halves.data_mut(), sides, start, path, true);
+                assert!(
+                    whole.data().iter().zip(halves.data()).all(|(u, v)| u.to_bits() == v.to_bits()),
+                    "{path} {m}x{k}x{n}"
+                );
+            }
+        }
+    }
+}
+
+/// A bias row read by the kernel gives what copying it into every row and
+/// accumulating gives, bit for bit, edges included.
+#[test]
+fn a_bias_start_equals_copying_the_bias_first() {
+    let mut rng = seeded_rng(19);
+    for &(m, k, n) in &[(256, 256, 256), (255, 47, 13), (40, 64, 70)] {
+        let x: Tensor<f32> = uniform(m, k, -1.0, 1.0, &mut rng);
+        let w: Tensor<f32> = uniform(k, n, -1.0, 1.0, &mut rng);
+        let bias: Tensor<f32> = uniform(1, n, -1.0, 1.0, &mut rng);
+        let copied = Tensor::from_fn(m, n, |_, c| bias.get(0, c));
+        for path in paths() {
+            let mut read = Tensor::full(m, n, f32::NAN);
+            product(&mut read, Operand::Plain(&x), Operand::Plain(&w), Start::Bias(bias.data()), path);
+            let first = run(path, Operand::Plain(&x), Operand::Plain(&w), &copied, true);
+            assert!(
+                read.data().iter().zip(first.data()).all(|(u, v)| u.to_bits() == v.to_bits()),
+                "{path} {m}x{k}x{n}"
+            );
+        }
     }
 }
 
@@ -329,8 +377,8 @@ fn bf16_time_breakdown() {
             ("plain", Operand::Plain(&a), Operand::Plain(&b)),
             ("transposed", Operand::Transposed(&a), Operand::Transposed(&b)),
         ] {
-            let ta = best_us(&mut || pack::pack_a(x, dims, pa, packer));
-            let tb = best_us(&mut || pack::pack_b(y, dims, pb, packer));
+            let ta = best_us(&mut || pack::pack_a(Side::of(x), dims, pa, packer));
+            let tb = best_us(&mut || pack::pack_b(Side::of(y), dims, pb, packer));
             eprintln!("{packer:?} packers, {name}: A {ta:.1} us, B {tb:.1} us");
         }
     }
@@ -338,15 +386,15 @@ fn bf16_time_breakdown() {
         let t = best_us(&mut || match path {
             Bf16Path::Amx => {
                 let tiles = arch::AmxTiles::begin().expect("available");
-                for_blocks(dims, (pa, pb), c.data_mut(), false, |a, b, c, ld, load| {
+                for_blocks(dims, (pa, pb), c.data_mut(), Start::Zero, |a, b, c, ld, load| {
                     tiles.block(a, b, dims.kbs, c, ld, load)
                 })
             }
-            _ => for_blocks(dims, (pa, pb), c.data_mut(), false, |a, b, c, ld, load| {
+            _ => for_blocks(dims, (pa, pb), c.data_mut(), Start::Zero, |a, b, c, ld, load| {
                 arch::avx512_block(a, b, dims.kbs, c, ld, load)
             }),
         });
-        let whole = best_us(&mut || product(&mut c, Operand::Plain(&a), Operand::Plain(&b), false, path));
+        let whole = best_us(&mut || product(&mut c, Operand::Plain(&a), Operand::Plain(&b), Start::Zero, path));
         eprintln!("{path}: kernel {t:.1} us ({:.0} GMAC/s), whole product {whole:.1} us", (m * n * k) as f64 / t / 1e3);
     }
     let f32 =

@@ -1,7 +1,7 @@
 //! Matrix product `a (m x k) * b (k x n)`.
 
 use crate::graph::{Backprop, Graph, Var};
-use crate::matmul::{Operand, matmul};
+use crate::matmul::{Operand, linear, matmul};
 use crate::ops::Op;
 use crate::{Scalar, Tensor};
 
@@ -30,11 +30,8 @@ impl<T: Scalar> Graph<'_, T> {
         let (sx, sw, sb) = (self.value(x).shape(), self.value(w).shape(), self.value(b).shape());
         assert!(sx.1 == sw.0 && sb == (1, sw.1), "linear: {sx:?} * {sw:?} + {sb:?}");
         let mut out = self.alloc(sx.0, sw.1);
-        let bias = self.value(b).data();
-        for r in 0..sx.0 {
-            out.row_mut(r).copy_from_slice(bias);
-        }
-        matmul(&mut out, Operand::Plain(self.value(x)), Operand::Plain(self.value(w)), true, self.precision());
+        let (xv, wv) = (Operand::Plain(self.value(x)), Operand::Plain(self.value(w)));
+        linear(&mut out, xv, wv, self.value(b), self.precision());
         self.push(out, Op::Linear(x, w, b))
     }
 }
