@@ -93,6 +93,7 @@ pub fn run(args: &PlayArgs) -> Result<()> {
             return crate::play_dual_arm::run(&crate::play_dual_arm::DualArmPlay {
                 controller,
                 seconds: args.seconds,
+                seed: args.seed,
                 out: args.out.as_deref(),
                 html: args.html.as_deref(),
                 output: args.output,

@@ -7,7 +7,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
-use mes_sim::dual_arm::{ArmModel, BaselineConfig, CellConfig, DualArmSample, DualArmSummary, run_baseline};
+use mes_sim::dual_arm::{
+    ArmModel, BaselineConfig, CellConfig, CellRanges, DualArmSample, DualArmSummary, run_baseline,
+};
 use plotters::prelude::*;
 
 use mes_pipeline::workspace_root;
@@ -15,6 +17,8 @@ use mes_pipeline::workspace_root;
 pub struct DualArmPlay<'a> {
     pub controller: &'a str,
     pub seconds: f64,
+    /// 0: the nominal cell; else a cell of the training ranges.
+    pub seed: u64,
     pub out: Option<&'a Path>,
     pub html: Option<&'a Path>,
     pub output: crate::report::Output,
@@ -30,7 +34,8 @@ pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
         bail!("--controller {:?}: the dual arm's controller is `baseline`", p.controller);
     }
     let (pre, grasp) = models()?;
-    let config = CellConfig::default();
+    let config =
+        if p.seed == 0 { CellConfig::default() } else { CellConfig::randomised(p.seed, &CellRanges::default()) };
     let series = [
         ("tilt", "box", "deg"),
         ("lift", "lift", "m"),
@@ -57,7 +62,9 @@ pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
         return Err(e.into());
     }
     let recording = recorder.context("no frame recorded")?.finish();
-    let json = serde_json::to_value(&summary)?;
+    let mut json = serde_json::to_value(&summary)?;
+    json["seed"] = p.seed.into();
+    json["cell"] = serde_json::to_value(&config)?;
     if let Some(out) = p.out {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
         std::fs::write(out.join("trace.csv"), trace_csv(&trace))
@@ -69,7 +76,7 @@ pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
         crate::replay::write_page(&recording, html)?;
     }
     let mut t = crate::report::Table::new(
-        "played the dual-arm baseline",
+        format!("played the dual-arm baseline (seed {})", p.seed),
         &["tilt max", "grasped", "lifted", "held", "success", "time"],
     );
     t.row(vec![
@@ -90,12 +97,19 @@ pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
 }
 
 fn trace_csv(trace: &[DualArmSample]) -> String {
-    let mut s = String::from("time_s,phase,tilt_deg,lift_m,left_finger_on,right_finger_on,pusher_on\n");
+    let mut s = String::from("time_s,phase,tilt_deg,lift_m,left_finger_on,right_finger_on,pusher_on,ik_error_m\n");
     for x in trace {
         writeln!(
             s,
-            "{:.2},{},{:.2},{:.4},{},{},{}",
-            x.time_s, x.phase, x.tilt_deg, x.lift_m, x.left_finger_on as u8, x.right_finger_on as u8, x.pusher_on as u8
+            "{:.2},{},{:.2},{:.4},{},{},{},{:.4}",
+            x.time_s,
+            x.phase,
+            x.tilt_deg,
+            x.lift_m,
+            x.left_finger_on as u8,
+            x.right_finger_on as u8,
+            x.pusher_on as u8,
+            x.ik_error_m
         )
         .expect("writing to a String");
     }

@@ -146,3 +146,34 @@ fn an_mes_policy_page_plots_every_experts_gate_weight() {
     assert!(rec.series.iter().any(|s| s.group == "reward"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_dual_arm_rollout_records_both_arms_and_the_box() {
+    let dir = std::env::temp_dir().join(format!("mes-replay-dual-{}", std::process::id()));
+    let out = dir.join("out");
+    let page = dir.join("cell.html");
+    play(&[
+        "--robot",
+        "dual-arm",
+        "--controller",
+        "baseline",
+        "--seconds",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--html",
+        page.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(out.join("recording.json")).unwrap();
+    let rec = mes_sim::Recording::from_json(&text, "recording.json").unwrap();
+    assert_eq!(rec.times.len(), 51);
+    assert!(rec.shapes.iter().any(|s| s.name == "grasp_finger_left"));
+    assert_eq!(rec.shapes.iter().filter(|s| s.role == mes_sim::ShapeRole::Object).count(), 1);
+    assert!(rec.camera.is_some());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["success"], false, "2 s is too short to lift the box");
+    assert!(std::fs::metadata(&page).unwrap().len() > 10_000);
+    assert!(std::fs::read_to_string(out.join("trace.csv")).unwrap().lines().count() == 52);
+    let _ = std::fs::remove_dir_all(&dir);
+}

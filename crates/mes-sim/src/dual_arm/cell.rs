@@ -44,6 +44,9 @@ pub struct CellConfig {
     /// effector (0.6); of the wall (0.3, so the box slides along it).
     pub friction: f64,
     pub wall_friction: f64,
+    /// Offsets of the two arms' bases from their nominal places (pregrasp,
+    /// grasp), m: calibration error (randomised +-1 cm).
+    pub base_offset: [[f64; 3]; 2],
     /// Physics substeps per 400 Hz step (rapier's `num_solver_iterations`).
     pub substeps: usize,
 }
@@ -59,8 +62,58 @@ impl Default for CellConfig {
             box_x: 0.0,
             friction: 0.6,
             wall_friction: 0.3,
+            base_offset: [[0.0; 3]; 2],
             substeps: 4,
         }
+    }
+}
+
+/// The training ranges of the cell's randomisation (section 5.3.2: the
+/// box's size, mass and friction, its start along the wall, the arms'
+/// bases), each drawn uniformly around `CellConfig::default()`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellRanges {
+    /// Relative change of each box edge (0.1: +-10%).
+    pub box_size: f64,
+    /// Box mass, kg ([0.2, 0.5]).
+    pub box_mass: [f64; 2],
+    /// Box and wall friction ([0.5, 0.8], [0.2, 0.4]).
+    pub friction: [f64; 2],
+    pub wall_friction: [f64; 2],
+    /// Box start along the wall, m (+-0.05).
+    pub box_x: f64,
+    /// Each base coordinate, m (+-0.01).
+    pub base_offset: f64,
+}
+
+impl Default for CellRanges {
+    fn default() -> Self {
+        Self {
+            box_size: 0.1,
+            box_mass: [0.2, 0.5],
+            friction: [0.5, 0.8],
+            wall_friction: [0.2, 0.4],
+            box_x: 0.05,
+            base_offset: 0.01,
+        }
+    }
+}
+
+impl CellConfig {
+    /// A cell drawn from `ranges` with `seed` (the same seed, the same cell).
+    pub fn randomised(seed: u64, ranges: &CellRanges) -> Self {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6475_616c_5f61_726d);
+        let nominal = Self::default();
+        let mut between = |[lo, hi]: [f64; 2]| rng.random_range(lo..=hi);
+        let box_mass = between(ranges.box_mass);
+        let friction = between(ranges.friction);
+        let wall_friction = between(ranges.wall_friction);
+        let box_size = nominal.box_size.map(|s| s * (1.0 + rng.random_range(-ranges.box_size..=ranges.box_size)));
+        let box_x = rng.random_range(-ranges.box_x..=ranges.box_x);
+        let b = ranges.base_offset;
+        let base_offset = [(); 2].map(|_| [(); 3].map(|_| rng.random_range(-b..=b)));
+        Self { box_size, box_mass, friction, wall_friction, box_x, base_offset, ..nominal }
     }
 }
 
@@ -84,6 +137,9 @@ impl CellConfig {
         pos("cell.wall_friction", self.wall_friction, -1e-12, 2.0)?;
         if !(self.box_x.is_finite() && self.box_x.abs() <= 0.3) {
             return Err(SimError::config("cell.box_x", self.box_x, "must be in [-0.3, 0.3] m"));
+        }
+        if let Some(v) = self.base_offset.iter().flatten().find(|v| !(v.is_finite() && v.abs() <= 0.1)) {
+            return Err(SimError::config("cell.base_offset", v, "each must be in [-0.1, 0.1] m"));
         }
         if !(1..=20).contains(&self.substeps) {
             return Err(SimError::config("cell.substeps", self.substeps, "must be in [1, 20]"));
@@ -163,10 +219,11 @@ impl Cell {
             object,
             &mut pw.bodies,
         );
-        let half = (config.arm_spacing / 2.0) as Real;
+        let half = config.arm_spacing / 2.0;
+        let at = |x: f64, [dx, dy, dz]: [f64; 3]| Vector::new((x + dx) as Real, dy as Real, dz as Real);
         let bases = [
-            Pose::from_parts(Vector::new(-half, 0.0, 0.0), Rotation::IDENTITY),
-            Pose::from_parts(Vector::new(half, 0.0, 0.0), Rotation::from_rotation_z(std::f32::consts::PI)),
+            Pose::from_parts(at(-half, config.base_offset[0]), Rotation::IDENTITY),
+            Pose::from_parts(at(half, config.base_offset[1]), Rotation::from_rotation_z(std::f32::consts::PI)),
         ];
         let arms = [(pregrasp, bases[0]), (grasp, bases[1])].map(|(m, base)| insert_arm(&mut pw, m, base, config));
         let [a, b] = arms;

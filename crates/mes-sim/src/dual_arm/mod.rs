@@ -13,7 +13,7 @@ mod rollout;
 
 pub use arm::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
 pub use baseline::{BaselineConfig, BaselineDualArm, Phase, ToolMapper, ToolTarget};
-pub use cell::{Cell, CellConfig, Side};
+pub use cell::{Cell, CellConfig, CellRanges, Side};
 pub use control::{ArmControl, arm_joint_configs};
 pub use rollout::{
     DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline,

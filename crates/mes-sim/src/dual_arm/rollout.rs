@@ -29,6 +29,9 @@ pub struct DualArmSample {
     pub right_finger_on: bool,
     /// The pregrasp end effector touches the box.
     pub pusher_on: bool,
+    /// The larger of the two arms' tool-point errors IK left, m (an
+    /// unreachable target shows here).
+    pub ik_error_m: f64,
 }
 
 /// How a run went.
@@ -86,7 +89,7 @@ pub fn run_baseline(
     let mut controller = BaselineDualArm::new(pregrasp, grasp, config, baseline);
     let mut mapper = ToolMapper::new(pregrasp, grasp);
     let z0 = cell.object_pose().translation.z as f64;
-    let sample = |cell: &Cell, t: f64, phase: Phase| DualArmSample {
+    let sample = |cell: &Cell, t: f64, phase: Phase, ik_error_m: f64| DualArmSample {
         time_s: t,
         phase: phase_name(phase),
         tilt_deg: cell.object_pitch().to_degrees(),
@@ -94,20 +97,21 @@ pub fn run_baseline(
         left_finger_on: cell.touches_object(Side::Grasp, "finger_left"),
         right_finger_on: cell.touches_object(Side::Grasp, "finger_right"),
         pusher_on: cell.touches_object(Side::Pregrasp, "ee"),
+        ik_error_m,
     };
-    let mut trace = vec![sample(&cell, 0.0, controller.phase())];
+    let mut trace = vec![sample(&cell, 0.0, controller.phase(), 0.0)];
     observe(&cell, &trace[0]);
     let mut targets = Vec::new();
     let mut unstable = false;
     for k in 1..=(seconds * 25.0).round() as usize {
         let tools = controller.targets(&cell);
-        mapper.joint_targets([pregrasp, grasp], &cell, &tools, &mut targets);
+        let ik_error = mapper.joint_targets([pregrasp, grasp], &cell, &tools, &mut targets);
         control.step(&mut cell, &targets)?;
         if cell.exploded() {
             unstable = true;
             break;
         }
-        let s = sample(&cell, k as f64 / 25.0, controller.phase());
+        let s = sample(&cell, k as f64 / 25.0, controller.phase(), ik_error);
         observe(&cell, &s);
         trace.push(s);
     }

@@ -163,3 +163,53 @@ fn the_pd_loop_holds_the_arms_and_tracks_an_ik_target() {
     assert!(off < 5e-3, "the tool stopped {off} m from the target");
     assert!(!cell.exploded());
 }
+
+/// The baseline's run on the nominal cell, with the box's position in the
+/// hand's frame over the hold phase.
+fn nominal_run() -> (DualArmSummary, Vec<DualArmSample>, Vec<Vector3<f64>>) {
+    let (pre, grasp) = models();
+    let mut hold: Vec<Vector3<f64>> = Vec::new();
+    let (summary, trace) =
+        run_baseline(&pre, &grasp, &CellConfig::default(), BaselineConfig::default(), 15.0, &mut |cell, s| {
+            if s.phase == "hold" {
+                let hand = world_pose(&cell.flange_pose(Side::Grasp));
+                let object = world_pose(&cell.object_pose());
+                hold.push((hand.inverse() * object).translation.vector);
+            }
+        })
+        .unwrap();
+    (summary, trace, hold)
+}
+
+#[test]
+fn the_baseline_tilts_grasps_and_lifts_the_nominal_box() {
+    let (summary, trace, hold) = nominal_run();
+    assert!(summary.success, "{summary:?}");
+    assert!(summary.tilt_deg_max >= TILT_FLOOR_DEG && summary.lifted_m >= LIFT_FLOOR_M);
+    assert!(summary.held_s >= HOLD_FLOOR_S && hold.len() as f64 / 25.0 > 4.0);
+    assert!(trace.iter().any(|s| s.pusher_on), "the pusher touched the box");
+}
+
+#[test]
+#[ignore = "open (issue 13): the box pivots 3.8 cm in the pinch near its end over the 4.3 s hold"]
+fn a_held_box_slips_less_than_a_centimetre() {
+    let (_, _, hold) = nominal_run();
+    let slip = (hold[hold.len() - 1] - hold[0]).norm();
+    assert!(slip < 0.01, "the box moved {slip} m in the hand over {} s", hold.len() as f64 / 25.0);
+}
+
+#[test]
+fn randomised_cells_differ_by_seed_and_stay_in_range() {
+    let ranges = CellRanges::default();
+    let (a, b) = (CellConfig::randomised(1, &ranges), CellConfig::randomised(2, &ranges));
+    assert_ne!(a, b);
+    assert_eq!(a, CellConfig::randomised(1, &ranges));
+    for c in [a, b] {
+        c.validate().unwrap();
+        assert!((ranges.box_mass[0]..=ranges.box_mass[1]).contains(&c.box_mass));
+        assert!(c.box_x.abs() <= ranges.box_x && c.base_offset.iter().flatten().all(|v| v.abs() <= 0.01));
+    }
+    let bad = CellConfig { box_mass: f64::NAN, ..CellConfig::default() };
+    let err = bad.validate().unwrap_err().to_string();
+    assert!(err.contains("cell.box_mass") && err.contains("NaN"), "{err}");
+}
