@@ -70,8 +70,8 @@ fn adam_restore(
     let mut v = Vec::new();
     for (i, t) in like.m.iter().enumerate() {
         let (mi, vi) = (format!("{prefix}.m.{i}"), format!("{prefix}.v.{i}"));
-        m.push(finite(file.take(&mi, t.rows(), t.cols())?, &mi, path)?);
-        let second = finite(file.take(&vi, t.rows(), t.cols())?, &vi, path)?;
+        m.push(bounded(file.take(&mi, t.rows(), t.cols())?, &mi, MAX_FIRST_MOMENT, path)?);
+        let second = bounded(file.take(&vi, t.rows(), t.cols())?, &vi, MAX_SECOND_MOMENT, path)?;
         // A negative second moment would make Adam's step a NaN.
         if second.data().iter().any(|&x| x < 0.0) {
             return Err(bad(path, format!("tensor `{vi}` (a second moment) holds a negative value")));
@@ -81,10 +81,31 @@ fn adam_restore(
     Ok(AdamState { step, m, v })
 }
 
+/// The largest counter a checkpoint may hold: 2^53.
+const MAX_COUNT: u64 = 1 << 53;
+/// Bounds on what a healthy run's optimiser and replay files hold: a first
+/// moment (a gradient average) above 1e10, a second moment above 1e20, a
+/// `log_alpha` beyond +-50 or a stored value above 1e9 means a corrupt
+/// file; taken as they are, they overflow the first update instead of
+/// failing at load.
+const MAX_FIRST_MOMENT: f32 = 1e10;
+const MAX_SECOND_MOMENT: f32 = 1e20;
+const MAX_LOG_ALPHA: f32 = 50.0;
+const MAX_STORED_VALUE: f32 = 1e9;
+
 /// `t`, or an error naming the file and tensor if it holds a NaN or an
 /// infinity (which would poison the first update, not fail at load).
 pub(crate) fn finite(t: mes_nn::Tensor, name: &str, path: &Path) -> Result<mes_nn::Tensor, SacError> {
     if t.is_finite() { Ok(t) } else { Err(bad(path, format!("tensor `{name}` holds a non-finite value"))) }
+}
+
+/// `t` if every |value| is at most `bound`, else an error naming it.
+fn bounded(t: mes_nn::Tensor, name: &str, bound: f32, path: &Path) -> Result<mes_nn::Tensor, SacError> {
+    let t = finite(t, name, path)?;
+    match t.data().iter().find(|x| x.abs() > bound) {
+        None => Ok(t),
+        Some(x) => Err(bad(path, format!("tensor `{name}` holds {x:e}, beyond {bound:e}: a corrupt file"))),
+    }
 }
 
 /// Writes a checkpoint of `t` under `dir` (usually `OUT/checkpoints`).
@@ -237,6 +258,13 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
             format!("`actor_kind` = {:?}, the run's actor is `{}`", state.actor_kind, sac.actor.kind()),
         ));
     }
+    // Counters beyond what any run reaches (2^53) would overflow as they count on.
+    let counters = [("epoch", state.epoch as u64), ("env_steps", state.env_steps), ("episodes", state.episodes)];
+    for (name, v) in counters.into_iter().chain([("updates", state.updates)]) {
+        if v > MAX_COUNT {
+            return Err(bad(&state_path, format!("`{name}` = {v}: more than any run counts (2^53)")));
+        }
+    }
     if let Some([len, pos, capacity]) = state.replay {
         // What the replay file must hold is read from here: check it first.
         let configured = sac.config.buffer_size;
@@ -279,7 +307,7 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
     let step = |optim: &NamedTensors, key: &str| -> Result<u64, SacError> {
         optim.meta(key)?.parse().map_err(|_| bad(&optim_path, format!("`{key}` is not a count")))
     };
-    sac.log_alpha = finite(optim.take("log_alpha", 1, 1)?, "log_alpha", &optim_path)?;
+    sac.log_alpha = bounded(optim.take("log_alpha", 1, 1)?, "log_alpha", MAX_LOG_ALPHA, &optim_path)?;
     let s = adam_restore("actor", sac.actor_opt.state(), step(&optim, "actor_step")?, &mut optim, &optim_path)?;
     sac.actor_opt.set_state(s)?;
     let s = adam_restore("q", sac.q_opt.state(), step(&optim, "q_step")?, &mut optim, &optim_path)?;
@@ -296,8 +324,8 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
         let mut file = tensors_from_bytes(&read(&path)?, &path)?;
         let dims = (sac.obs_dim, sac.act_dim, t.replay.joint_pos_dim());
         t.replay = ReplayBuffer::from_tensors(&mut file, meta, dims)?;
-        if !t.replay.is_finite() {
-            return Err(bad(&path, "a stored transition holds a non-finite value"));
+        if !t.replay.is_bounded(MAX_STORED_VALUE) {
+            return Err(bad(&path, format!("a stored transition holds a non-finite value or one beyond {MAX_STORED_VALUE:e}")));
         }
     }
     let seed = unhex(&state.rng_seed).ok_or_else(|| bad(&state_path, "rng_seed is not 64 hex digits"))?;

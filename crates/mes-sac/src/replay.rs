@@ -144,11 +144,12 @@ impl ReplayBuffer {
         (tensors, [self.len, self.pos, self.capacity])
     }
 
-    /// Every stored value is finite (a restored file is checked with this).
-    pub fn is_finite(&self) -> bool {
+    /// Every stored value is finite and at most `bound` in magnitude (a
+    /// restored file is checked with this).
+    pub fn is_bounded(&self, bound: f32) -> bool {
         [&self.obs, &self.act, &self.reward, &self.next_obs, &self.done, &self.joint_pos]
             .iter()
-            .all(|v| v.iter().all(|x| x.is_finite()))
+            .all(|v| v.iter().all(|x| x.is_finite() && x.abs() <= bound))
     }
 
     /// Restores a buffer saved by [`ReplayBuffer::to_tensors`].
