@@ -14,6 +14,28 @@
 //!   demonstrations ([`CloneConfig`]), beyond the paper.
 //! - [`synthesise`]: stage 2 of MES, pre-trained experts and a behaviour
 //!   network as one MELA or MoE actor ([`Trainer::set_actor`] trains it).
+//!
+//! One SAC update from a replay buffer of a 1-D task whose reward is the
+//! action itself: the temperature steps down (eq. 4) and every loss is finite.
+//!
+//! ```
+//! use mes_nn::seeded_rng;
+//! use mes_sac::{ReplayBuffer, Sac, SacConfig};
+//!
+//! let config = SacConfig { hidden: vec![16, 16], batch_size: 32, ..SacConfig::default() };
+//! let mut rng = seeded_rng(0);
+//! let mut sac = Sac::new(config, 2, 1, &mut rng)?;
+//! let mut replay = ReplayBuffer::new(256, 2, 1, 0);
+//! for i in 0..256 {
+//!     let (s, a) = ([i as f32 / 256.0, 1.0], [(i % 7) as f32 / 3.0 - 1.0]);
+//!     replay.push(&s, &a, a[0], &s, false, &[]);
+//! }
+//! let before = sac.alpha();
+//! let stats = sac.update(&replay.sample(32, &mut rng), &mut rng)?;
+//! assert!(stats.q_loss.is_finite() && stats.pi_loss.is_finite() && stats.v_loss.is_finite());
+//! assert!(sac.alpha() < before && sac.updates() == 1);
+//! # Ok::<(), mes_sac::SacError>(())
+//! ```
 
 mod agent;
 mod bc;
