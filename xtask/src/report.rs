@@ -97,12 +97,13 @@ pub fn finish(output: Output, json: &serde_json::Value, table: &Table, keep: Opt
         let path = dir.join("summary.json");
         std::fs::write(&path, format!("{json}\n")).with_context(|| format!("writing {}", path.display()))?;
     }
-    if output.json {
-        println!("{json}");
-    } else {
-        print!("{}", table.render());
+    let text = if output.json { format!("{json}\n") } else { table.render() };
+    use std::io::Write as _;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        // `cargo xtask ... | head` closing the pipe early is not an error.
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("writing to stdout"),
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 /// `mean ± std` of a JSON pair, or `-` where the run has none.
