@@ -186,8 +186,13 @@ impl Packer {
 
 /// `len` dwords of `buf` starting on a 64-byte boundary: a tile row is then
 /// one cache line (a row across two lines made each tile load twice as slow).
+/// The buffer only grows (every packer writes all of its tiles, so stale
+/// contents never matter), so products of changing sizes do not zero it
+/// again and again.
 pub(crate) fn aligned(buf: &mut Vec<u32>, len: usize) -> &mut [u32] {
-    buf.resize(len + TILE, 0);
+    if buf.len() < len + TILE {
+        buf.resize(len + TILE, 0);
+    }
     let offset = buf.as_ptr().align_offset(64).min(TILE);
     &mut buf[offset..offset + len]
 }

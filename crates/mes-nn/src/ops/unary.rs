@@ -1,5 +1,7 @@
 //! Element-wise unary ops: scaling, shifts, activations, `exp`, `log`, ...
 
+use multiversion::multiversion;
+
 use crate::graph::{Backprop, Graph, Var};
 use crate::ops::Op;
 use crate::{Scalar, Tensor};
@@ -73,11 +75,7 @@ impl<T: Scalar> UnaryKind<T> {
 /// when the thread count is above one (element-wise: the same bits).
 #[inline]
 fn map_into<T: Scalar>(out: &mut [T], x: &[T], f: impl Fn(T) -> T + Sync) {
-    let run = |out: &mut [T], x: &[T]| {
-        for (o, &xi) in out.iter_mut().zip(x) {
-            *o = f(xi);
-        }
-    };
+    let run = |out: &mut [T], x: &[T]| map_run(out, x, &f);
     match halves(out.len()) {
         Some(h) => {
             let ((o0, o1), (x0, x1)) = (out.split_at_mut(h), x.split_at(h));
@@ -88,13 +86,12 @@ fn map_into<T: Scalar>(out: &mut [T], x: &[T], f: impl Fn(T) -> T + Sync) {
 }
 
 /// `s += g * f(x, y)` element-wise, monomorphised per kind as [`map_into`].
+/// A `fresh` (stale) `s` is written as `0 + g * f(x, y)`: the bits of
+/// zeroing it first and adding (`-0` becomes `+0` alike), without the
+/// zeroing pass.
 #[inline]
-fn accumulate_into<T: Scalar>(s: &mut [T], x: &[T], y: &[T], g: &[T], f: impl Fn(T, T) -> T + Sync) {
-    let run = |s: &mut [T], x: &[T], y: &[T], g: &[T]| {
-        for (((si, &xi), &yi), &gi) in s.iter_mut().zip(x).zip(y).zip(g) {
-            *si += gi * f(xi, yi);
-        }
-    };
+fn accumulate_into<T: Scalar>(s: &mut [T], x: &[T], y: &[T], g: &[T], fresh: bool, f: impl Fn(T, T) -> T + Sync) {
+    let run = |s: &mut [T], x: &[T], y: &[T], g: &[T]| accumulate_run(s, (x, y, g), fresh, &f);
     match halves(s.len()) {
         Some(h) => {
             let ((s0, s1), (x0, x1)) = (s.split_at_mut(h), x.split_at(h));
@@ -102,6 +99,31 @@ fn accumulate_into<T: Scalar>(s: &mut [T], x: &[T], y: &[T], g: &[T], f: impl Fn
             crate::join(|| run(s0, x0, y0, g0), || run(s1, x1, y1, g1));
         }
         None => run(s, x, y, g),
+    }
+}
+
+/// The loop of [`map_into`], compiled for AVX-512 and AVX2 too (the same
+/// IEEE operations at any width, so the same bits).
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn map_run<T: Scalar, F: Fn(T) -> T>(out: &mut [T], x: &[T], f: &F) {
+    for (o, &xi) in out.iter_mut().zip(x) {
+        *o = f(xi);
+    }
+}
+
+/// The loop of [`accumulate_into`], compiled as [`map_run`].
+#[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn accumulate_run<T: Scalar, F: Fn(T, T) -> T>(s: &mut [T], (x, y, g): (&[T], &[T], &[T]), fresh: bool, f: &F) {
+    let n = s.len();
+    let (x, y, g) = (&x[..n], &y[..n], &g[..n]);
+    if fresh {
+        for i in 0..n {
+            s[i] = T::ZERO + g[i] * f(x[i], y[i]);
+        }
+    } else {
+        for i in 0..n {
+            s[i] += g[i] * f(x[i], y[i]);
+        }
     }
 }
 
@@ -197,12 +219,12 @@ pub(super) fn backward<T: Scalar>(
         return;
     }
     let x = bp.value(a);
-    let s = bp.slot(a).data_mut();
-    let (x, y, g) = (x.data(), out.data(), g.data());
+    let (slot, fresh) = bp.slot_or_fresh(a);
+    let (s, x, y, g) = (slot.data_mut(), x.data(), out.data(), g.data());
     match *kind {
-        UnaryKind::Relu => accumulate_into(s, x, y, g, |x, _| if x > T::ZERO { T::ONE } else { T::ZERO }),
-        UnaryKind::Tanh => accumulate_into(s, x, y, g, |_, y| T::ONE - y * y),
-        UnaryKind::Square => accumulate_into(s, x, y, g, |x, _| x + x),
-        other => accumulate_into(s, x, y, g, |x, y| other.derivative(x, y)),
+        UnaryKind::Relu => accumulate_into(s, x, y, g, fresh, |x, _| if x > T::ZERO { T::ONE } else { T::ZERO }),
+        UnaryKind::Tanh => accumulate_into(s, x, y, g, fresh, |_, y| T::ONE - y * y),
+        UnaryKind::Square => accumulate_into(s, x, y, g, fresh, |x, _| x + x),
+        other => accumulate_into(s, x, y, g, fresh, |x, y| other.derivative(x, y)),
     }
 }
