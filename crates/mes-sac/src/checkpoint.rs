@@ -325,7 +325,10 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
         let dims = (sac.obs_dim, sac.act_dim, t.replay.joint_pos_dim());
         t.replay = ReplayBuffer::from_tensors(&mut file, meta, dims)?;
         if !t.replay.is_bounded(MAX_STORED_VALUE) {
-            return Err(bad(&path, format!("a stored transition holds a non-finite value or one beyond {MAX_STORED_VALUE:e}")));
+            return Err(bad(
+                &path,
+                format!("a stored transition holds a non-finite value or one beyond {MAX_STORED_VALUE:e}"),
+            ));
         }
     }
     let seed = unhex(&state.rng_seed).ok_or_else(|| bad(&state_path, "rng_seed is not 64 hex digits"))?;
