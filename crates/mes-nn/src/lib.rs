@@ -9,6 +9,37 @@
 //!   [`BehaviourNet`] gate; [`Mlp::augment`] grows an expert (eq. 16).
 //! - `forward_into`: batch-1 inference without allocation, for the 25 Hz loop.
 //! - [`save`] / [`load`]: safetensors files with the network config in the metadata.
+//!
+//! An MLP's forward pass on the tape, the backward pass, and one Adam step
+//! down the gradient; batch-1 inference gives the tape's numbers:
+//!
+//! ```
+//! use mes_nn::{Activation, Adam, AdamConfig, Graph, Mlp, MlpConfig, MlpWorkspace};
+//! use mes_nn::{Module, Network, Tensor, seeded_rng};
+//!
+//! let config = MlpConfig { sizes: vec![3, 16, 2], hidden: Activation::Relu, output: Activation::Identity };
+//! let mut net = Mlp::<f32>::new(config.clone(), &mut seeded_rng(0))?;
+//! let x = Tensor::from_vec(2, 3, vec![0.5, -1.0, 2.0, 0.0, 1.0, -0.5])?;
+//! // loss = mean(y^2) over the batch; returns it, y and d loss / d parameters.
+//! let pass = |net: &Mlp| {
+//!     let mut g = Graph::new();
+//!     let params = g.params(net.params());
+//!     let input = g.input(x.clone());
+//!     let y = net.forward(&mut g, &params, input);
+//!     let y2 = g.square(y);
+//!     let loss = g.mean(y2);
+//!     g.backward(loss)?;
+//!     Ok::<_, mes_nn::NnError>((g.value(loss).item(), g.value(y).clone(), g.take_grads(&params)))
+//! };
+//! let (before, y, grads) = pass(&net)?;
+//! let mut out = [0.0f32; 2];
+//! net.forward_into(x.row(1), &mut MlpWorkspace::new(&config), &mut out);
+//! assert!((out[0] - y.get(1, 0)).abs() < 1e-5 && (out[1] - y.get(1, 1)).abs() < 1e-5);
+//! let mut adam = Adam::new(AdamConfig { lr: 1e-2, ..AdamConfig::default() }, &net.params())?;
+//! adam.step(net.params_mut(), &grads)?;
+//! assert!(pass(&net)?.0 < before);
+//! # Ok::<(), mes_nn::NnError>(())
+//! ```
 
 mod adam;
 mod augment;

@@ -33,6 +33,14 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
         .and_then(|()| std::fs::write(&probe, b""))
         .and_then(|()| std::fs::remove_file(&probe))
         .with_context(|| format!("{}: checkpoints cannot be written there", out.join("checkpoints").display()))?;
+    // Which arithmetic this run's products use (results differ between them).
+    let compute = serde_json::json!({
+        "precision": config.sac.precision.name(),
+        "bf16_path": mes_nn::bf16_path().name(),
+        "threads": config.train.threads,
+    });
+    let path = out.join("compute.json");
+    std::fs::write(&path, format!("{compute}\n")).with_context(|| format!("writing {}", path.display()))?;
     if let Some(ws) = &config.warm_start {
         // A fresh run clones its actor; a resumed one whose checkpoint holds
         // no replay buffer only refills it with demonstrations (so it is not
