@@ -33,6 +33,9 @@ pub struct PlayArgs {
     /// Gait parameters for `baseline-trot` (a TOML `TrotConfig`).
     #[arg(long)]
     trot: Option<PathBuf>,
+    /// Parameters of the dual arm's `baseline` (a TOML `BaselineConfig`).
+    #[arg(long)]
+    baseline: Option<PathBuf>,
     #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     seconds: f64,
     #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
@@ -94,6 +97,7 @@ pub fn run(args: &PlayArgs) -> Result<()> {
                 controller,
                 seconds: args.seconds,
                 seed: args.seed,
+                baseline: args.baseline.as_deref(),
                 out: args.out.as_deref(),
                 html: args.html.as_deref(),
                 output: args.output,

@@ -19,6 +19,7 @@ pub struct DualArmPlay<'a> {
     pub seconds: f64,
     /// 0: the nominal cell; else a cell of the training ranges.
     pub seed: u64,
+    pub baseline: Option<&'a Path>,
     pub out: Option<&'a Path>,
     pub html: Option<&'a Path>,
     pub output: crate::report::Output,
@@ -34,6 +35,15 @@ pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
         bail!("--controller {:?}: the dual arm's controller is `baseline`", p.controller);
     }
     let (pre, grasp) = models()?;
+    let baseline = match p.baseline {
+        None => BaselineConfig::default(),
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+            let c: BaselineConfig = toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
+            c.validate().map_err(|e| e.in_file(path.display().to_string()))?;
+            c
+        }
+    };
     let config =
         if p.seed == 0 { CellConfig::default() } else { CellConfig::randomised(p.seed, &CellRanges::default()) };
     let series = [
@@ -44,20 +54,19 @@ pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
     ];
     let mut recorder = None;
     let mut error = None;
-    let (summary, trace) =
-        run_baseline(&pre, &grasp, &config, BaselineConfig::default(), p.seconds, &mut |cell, s: &DualArmSample| {
-            if recorder.is_none() && error.is_none() {
-                match cell.recorder("dual-arm baseline", &series) {
-                    Ok(r) => recorder = Some(r),
-                    Err(e) => error = Some(e),
-                }
+    let (summary, trace) = run_baseline(&pre, &grasp, &config, baseline, p.seconds, &mut |cell, s: &DualArmSample| {
+        if recorder.is_none() && error.is_none() {
+            match cell.recorder("dual-arm baseline", &series) {
+                Ok(r) => recorder = Some(r),
+                Err(e) => error = Some(e),
             }
-            if let Some(r) = &mut recorder {
-                let contacts = s.left_finger_on as u8 | (s.right_finger_on as u8) << 1;
-                let values = [s.tilt_deg, s.lift_m, s.left_finger_on as u8 as f64, s.right_finger_on as u8 as f64];
-                r.frame_physics(cell.physics(), s.time_s, contacts, None, &values);
-            }
-        })?;
+        }
+        if let Some(r) = &mut recorder {
+            let contacts = s.left_finger_on as u8 | (s.right_finger_on as u8) << 1;
+            let values = [s.tilt_deg, s.lift_m, s.left_finger_on as u8 as f64, s.right_finger_on as u8 as f64];
+            r.frame_physics(cell.physics(), s.time_s, contacts, None, &values);
+        }
+    })?;
     if let Some(e) = error {
         return Err(e.into());
     }

@@ -19,8 +19,10 @@ use rapier3d::prelude::*;
 use super::arm::{ARM_JOINTS, ArmModel, IkConfig};
 use super::cell::{Cell, CellConfig, Side};
 
-/// What the controller does, with its timing (s), lengths (m) and angles.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// What the controller does, with its timing (s), lengths (m) and angles
+/// (rad); from TOML (`xtask play --robot dual-arm --baseline FILE`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct BaselineConfig {
     /// Stop tilting when the box's pitch passes this, rad (47 deg).
     pub tilt_target: f64,
@@ -63,6 +65,36 @@ impl Default for BaselineConfig {
             close_s: 0.8,
             lift_s: 1.5,
         }
+    }
+}
+
+impl BaselineConfig {
+    pub fn validate(&self) -> Result<(), crate::SimError> {
+        let check = |field: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(crate::SimError::config(format!("baseline.{field}"), v, format!("must be in [{lo}, {hi}]")))
+            }
+        };
+        check("tilt_target", self.tilt_target, 0.1, 1.4)?;
+        check("push_depth", self.push_depth, 0.0, 0.05)?;
+        check("contact_below_top", self.contact_below_top, 0.0, 0.05)?;
+        check("tilt_rate", self.tilt_rate, 0.01, 3.0)?;
+        check("tilt_lead", self.tilt_lead, 0.0, 1.0)?;
+        check("grasp_inset", self.grasp_inset, 0.0, 0.1)?;
+        check("grasp_towards_top", self.grasp_towards_top, -0.1, 0.1)?;
+        check("approach_tilt", self.approach_tilt, -1.6, 1.6)?;
+        check("lift", self.lift, 0.0, 0.5)?;
+        for (f, v) in [
+            ("approach_s", self.approach_s),
+            ("insert_s", self.insert_s),
+            ("close_s", self.close_s),
+            ("lift_s", self.lift_s),
+        ] {
+            check(f, v, 0.05, 20.0)?;
+        }
+        check("approach_s", self.approach_s, 0.6, 20.0)
     }
 }
 

@@ -213,3 +213,14 @@ fn randomised_cells_differ_by_seed_and_stay_in_range() {
     let err = bad.validate().unwrap_err().to_string();
     assert!(err.contains("cell.box_mass") && err.contains("NaN"), "{err}");
 }
+
+#[test]
+fn baseline_configs_come_from_toml_and_bad_values_name_their_field() {
+    let c: BaselineConfig = toml::from_str("close_s = 2.0").unwrap();
+    assert_eq!((c.close_s, c.push_depth), (2.0, BaselineConfig::default().push_depth));
+    c.validate().unwrap();
+    let bad: BaselineConfig = toml::from_str("push_depth = 0.5").unwrap();
+    let err = bad.validate().unwrap_err().to_string();
+    assert!(err.contains("baseline.push_depth") && err.contains("0.5"), "{err}");
+    assert!(toml::from_str::<BaselineConfig>("push_dept = 0.01").is_err());
+}
