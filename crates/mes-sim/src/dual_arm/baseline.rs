@@ -42,6 +42,9 @@ pub struct BaselineConfig {
     pub approach_tilt: f64,
     /// Lift height, m (0.10), and how long each grasp phase lasts, s.
     pub lift: f64,
+    /// Closing force per finger while lifting and holding, N (0: position
+    /// control only; 20 and 40 N made the box move more in the hand).
+    pub grip_force: f64,
     pub approach_s: f64,
     pub insert_s: f64,
     pub close_s: f64,
@@ -60,6 +63,7 @@ impl Default for BaselineConfig {
             grasp_towards_top: 0.03,
             approach_tilt: 0.0,
             lift: 0.10,
+            grip_force: 0.0,
             approach_s: 2.5,
             insert_s: 1.5,
             close_s: 0.8,
@@ -86,6 +90,7 @@ impl BaselineConfig {
         check("grasp_towards_top", self.grasp_towards_top, -0.1, 0.1)?;
         check("approach_tilt", self.approach_tilt, -1.6, 1.6)?;
         check("lift", self.lift, 0.0, 0.5)?;
+        check("grip_force", self.grip_force, 0.0, 70.0)?;
         for (f, v) in [
             ("approach_s", self.approach_s),
             ("insert_s", self.insert_s),

@@ -45,11 +45,17 @@ pub struct ArmControl {
     control: MultiRateLoop,
     /// Joints of the pregrasp arm (7); the grasp arm's follow.
     split: usize,
+    grip: f64,
+    buf: Vec<f64>,
 }
 
 struct CellPlant<'a> {
     cell: &'a mut Cell,
     split: usize,
+    /// Closing force on each finger, N, on top of the PD (the Franka
+    /// gripper's force-controlled grasp).
+    grip: f64,
+    buf: &'a mut Vec<f64>,
 }
 
 impl Plant for CellPlant<'_> {
@@ -62,7 +68,16 @@ impl Plant for CellPlant<'_> {
 
     fn apply(&mut self, tau: &[f64]) {
         self.cell.apply(Side::Pregrasp, &tau[..self.split]);
-        self.cell.apply(Side::Grasp, &tau[self.split..]);
+        self.buf.clear();
+        self.buf.extend_from_slice(&tau[self.split..]);
+        let n = self.buf.len();
+        if n > ARM_JOINTS {
+            for f in &mut self.buf[ARM_JOINTS..] {
+                // Closing is towards q = 0 on both fingers; the sum stays within the 100 N limit.
+                *f = (*f - self.grip).max(-100.0);
+            }
+        }
+        self.cell.apply(Side::Grasp, self.buf);
     }
 
     fn step(&mut self) {
@@ -74,18 +89,26 @@ impl ArmControl {
     pub fn new(pregrasp: &ArmModel, grasp: &ArmModel, config: &LoopConfig) -> Result<Self, SimError> {
         let joints: Vec<JointConfig> =
             arm_joint_configs(pregrasp).into_iter().chain(arm_joint_configs(grasp)).collect();
-        Ok(Self { control: MultiRateLoop::new(config, &joints)?, split: pregrasp.joints().len() })
+        let split = pregrasp.joints().len();
+        Ok(Self { control: MultiRateLoop::new(config, &joints)?, split, grip: 0.0, buf: Vec::new() })
     }
 
     /// Starts holding the cell's current joint positions.
     pub fn reset(&mut self, cell: &mut Cell) {
-        self.control.reset(&mut CellPlant { cell, split: self.split });
+        self.control.reset(&mut CellPlant { cell, split: self.split, grip: self.grip, buf: &mut self.buf });
     }
 
     /// One 25 Hz step towards joint targets (pregrasp arm, then grasp arm
     /// with its fingers): 16 PD ticks of the cell.
     pub fn step(&mut self, cell: &mut Cell, targets: &[f64]) -> Result<(), SimError> {
-        Ok(self.control.policy_step(&mut CellPlant { cell, split: self.split }, targets)?)
+        let mut plant = CellPlant { cell, split: self.split, grip: self.grip, buf: &mut self.buf };
+        Ok(self.control.policy_step(&mut plant, targets)?)
+    }
+
+    /// A closing force on each finger (N, 0 to 70) on top of the PD, as
+    /// the Franka gripper's grasp command gives: 0 opens to position control.
+    pub fn set_grip_force(&mut self, newtons: f64) {
+        self.grip = newtons.clamp(0.0, 70.0);
     }
 
     /// Filtered joint positions and velocities, both arms.

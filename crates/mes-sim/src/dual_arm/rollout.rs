@@ -105,6 +105,9 @@ pub fn run_baseline(
     let mut unstable = false;
     for k in 1..=(seconds * 25.0).round() as usize {
         let tools = controller.targets(&cell);
+        // Once closed, the hand holds with a force, not by position alone.
+        let holding = matches!(controller.phase(), Phase::Lift | Phase::Hold);
+        control.set_grip_force(if holding { baseline.grip_force } else { 0.0 });
         let ik_error = mapper.joint_targets([pregrasp, grasp], &cell, &tools, &mut targets);
         control.step(&mut cell, &targets)?;
         if cell.exploded() {
