@@ -68,6 +68,9 @@ impl Plant for CellPlant<'_> {
 
     fn apply(&mut self, tau: &[f64]) {
         self.cell.apply(Side::Pregrasp, &tau[..self.split]);
+        if self.grip == 0.0 {
+            return self.cell.apply(Side::Grasp, &tau[self.split..]);
+        }
         self.buf.clear();
         self.buf.extend_from_slice(&tau[self.split..]);
         let n = self.buf.len();

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use rapier3d::prelude::*;
 
+use super::baseline::iso;
 use super::*;
 
 fn asset(name: &str) -> PathBuf {
@@ -22,16 +22,6 @@ fn random_q(model: &ArmModel, rng: &mut ChaCha8Rng, around: [f64; ARM_JOINTS], s
         let j = &model.joints()[i];
         (around[i] + rng.random_range(-spread..spread)).clamp(j.lower + 0.05, j.upper - 0.05)
     })
-}
-
-fn world_pose(p: &Pose) -> Isometry3<f64> {
-    let (t, r) = (p.translation, p.rotation);
-    Isometry3::from_parts(
-        Translation3::new(t.x as f64, t.y as f64, t.z as f64),
-        UnitQuaternion::new_normalize(rapier3d::prelude::nalgebra::Quaternion::new(
-            r.w as f64, r.x as f64, r.y as f64, r.z as f64,
-        )),
-    )
 }
 
 #[test]
@@ -66,8 +56,8 @@ fn forward_kinematics_agree_with_rapiers_bodies() {
             let mut read = vec![0.0; all.len()];
             cell.arm_state(side, &mut read, &mut vec![0.0; all.len()]);
             assert!(read.iter().zip(&all).all(|(a, b)| (a - b).abs() < 1e-4), "{read:?} vs {all:?}");
-            let expected = world_pose(&cell.base_pose(side)) * m.link7(&q);
-            let got = world_pose(&cell.flange_pose(side));
+            let expected = iso(&cell.base_pose(side)) * m.link7(&q);
+            let got = iso(&cell.flange_pose(side));
             let dp = (expected.translation.vector - got.translation.vector).norm();
             let dr = expected.rotation.angle_to(&got.rotation);
             assert!(dp < 1e-4 && dr < 1e-3, "{side:?}: {dp} m, {dr} rad");
@@ -105,17 +95,12 @@ fn ik_reaches_reachable_poses_within_a_millimetre_and_a_degree_and_reports_unrea
     }
 }
 
-/// The cell with both arms in the ready pose (fingers open), held by the PD loop.
+/// The cell with both arms in the ready pose (fingers open), held by the
+/// PD loop, and those ready targets.
 fn held_cell() -> (ArmModel, ArmModel, Cell, ArmControl, Vec<f64>) {
     let (pre, grasp) = models();
-    let mut cell = Cell::new(&pre, &grasp, &CellConfig::default(), 1.0 / 400.0).unwrap();
-    cell.set_arm(Side::Pregrasp, &pre.ready());
-    let mut g = grasp.ready().to_vec();
-    g.extend([0.04, 0.04]);
-    cell.set_arm(Side::Grasp, &g);
-    let mut control = ArmControl::new(&pre, &grasp, &mes_pd::LoopConfig::paper()).unwrap();
-    control.reset(&mut cell);
-    let targets: Vec<f64> = pre.ready().into_iter().chain(g).collect();
+    let (cell, control) = ready_cell(&pre, &grasp, &CellConfig::default()).unwrap();
+    let targets: Vec<f64> = pre.ready().into_iter().chain(grasp.ready()).chain([0.04, 0.04]).collect();
     (pre, grasp, cell, control, targets)
 }
 
@@ -172,8 +157,8 @@ fn nominal_run(seconds: f64) -> (DualArmSummary, Vec<DualArmSample>, Vec<Vector3
     let (summary, trace) =
         run_baseline(&pre, &grasp, &CellConfig::default(), BaselineConfig::default(), seconds, &mut |cell, s| {
             if s.phase == "hold" {
-                let hand = world_pose(&cell.flange_pose(Side::Grasp));
-                let object = world_pose(&cell.object_pose());
+                let hand = iso(&cell.flange_pose(Side::Grasp));
+                let object = iso(&cell.object_pose());
                 hold.push((hand.inverse() * object).translation.vector);
             }
         })
