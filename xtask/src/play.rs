@@ -77,6 +77,7 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
             select: None,
             sim: Some(QuadrupedConfig::default()),
             task: Some(TaskConfig::Stand { reward: "configs/rewards/stand.toml".into(), joint_noise: 0.0 }),
+            dual_arm: None,
         },
     };
     let mut sim = spec.sim_config();

@@ -153,17 +153,22 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
 mod tests {
     use super::*;
 
+    /// One epoch of `steps` env steps, updates from `learning_starts`, one eval episode.
+    fn one_short_epoch(config: &mut RunConfig, steps: usize, learning_starts: usize, batch_size: usize) {
+        config.train.epochs = 1;
+        config.train.steps_per_epoch = steps;
+        config.train.eval_episodes = 1;
+        config.train.progress = false;
+        config.sac.learning_starts = learning_starts;
+        config.sac.batch_size = batch_size;
+    }
+
     #[test]
     fn locomotion_configs_train_end_to_end() {
         let root = mes_pipeline::workspace_root();
         for name in ["trot", "gait_recovery"] {
             let mut config = RunConfig::load(&root.join(format!("configs/locomotion/{name}.toml"))).unwrap();
-            config.train.epochs = 1;
-            config.train.steps_per_epoch = 300;
-            config.train.eval_episodes = 1;
-            config.train.progress = false;
-            config.sac.learning_starts = 200;
-            config.sac.batch_size = 64;
+            one_short_epoch(&mut config, 300, 200, 64);
             let out = std::env::temp_dir().join(format!("mes-xtask-{name}-{}", std::process::id()));
             let _ = std::fs::remove_dir_all(&out);
             train_run(&config, &out, false).unwrap();
@@ -171,6 +176,26 @@ mod tests {
             let header = log.lines().next().unwrap();
             let prefix = if name == "trot" { "reward_locomotion.imitation.q" } else { "reward_gait_recovery.gravity" };
             assert!(header.contains(prefix), "{name}: {header}");
+            assert_eq!(log.lines().count(), 2, "{name}: one epoch row");
+            assert!(out.join("checkpoints/latest").exists());
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+    }
+
+    #[test]
+    fn dual_arm_configs_train_end_to_end() {
+        let root = mes_pipeline::workspace_root();
+        for name in ["pregrasp", "grasp", "cooperative"] {
+            let mut config = RunConfig::load(&root.join(format!("configs/dual_arm/{name}.toml"))).unwrap();
+            one_short_epoch(&mut config, 200, 150, 32);
+            config.sac.hidden = vec![32, 32];
+            config.env.dual_arm.as_mut().unwrap().episode_s = 2.0;
+            let out = std::env::temp_dir().join(format!("mes-xtask-dual-{name}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&out);
+            train_run(&config, &out, false).unwrap();
+            let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+            let header = log.lines().next().unwrap();
+            assert!(header.contains(&format!("reward_{name}.")), "{name}: {header}");
             assert_eq!(log.lines().count(), 2, "{name}: one epoch row");
             assert!(out.join("checkpoints/latest").exists());
             std::fs::remove_dir_all(&out).unwrap();

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use crate::error::{Context, Result, err};
 use mes_env::{Catalogue, Env, Pendulum, RandomInputs, SelectObs};
 use mes_sac::{SacConfig, TrainConfig};
+use mes_sim::dual_arm::{DualArmConfig, DualArmEnv};
 use mes_sim::tasks::TaskConfig;
 use mes_sim::{QuadrupedConfig, QuadrupedEnv};
 use serde::{Deserialize, Serialize};
@@ -17,8 +18,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnvSpec {
-    /// A registered env: `pendulum` (gymnasium's Pendulum-v1, 200 steps) or
-    /// `quadruped` (mes-sim, with `[env.sim]` and `[env.task]`).
+    /// A registered env: `pendulum` (gymnasium's Pendulum-v1, 200 steps),
+    /// `quadruped` (mes-sim, with `[env.sim]` and `[env.task]`) or
+    /// `dual_arm` (mes-sim's dual-arm cell, with `[env.dual_arm]`).
     pub name: String,
     /// Irrelevant inputs appended to the observation (section 5.2).
     #[serde(default)]
@@ -34,6 +36,10 @@ pub struct EnvSpec {
     /// `quadruped` only: the task; its paths are relative to the workspace root.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub task: Option<TaskConfig>,
+    /// `dual_arm` only: the task, its reward, the cell, its randomisation
+    /// and sensor noise; paths relative to the workspace root.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dual_arm: Option<DualArmConfig>,
 }
 
 /// The workspace root, against which configs' relative paths resolve.
@@ -61,6 +67,22 @@ impl EnvSpec {
     }
 }
 
+impl EnvSpec {
+    /// The dual-arm env of this spec, its paths resolved against the workspace root.
+    pub fn dual_arm(&self) -> Result<DualArmEnv> {
+        let mut config =
+            self.dual_arm.clone().ok_or_else(|| err!("field `env.dual_arm`: the dual_arm env needs its section"))?;
+        let root = workspace_root();
+        if config.reward.is_relative() {
+            config.reward = root.join(&config.reward);
+        }
+        if let Some(dir) = config.assets.as_mut().filter(|d| d.is_relative()) {
+            *dir = root.join(&*dir);
+        }
+        DualArmEnv::new(config).map_err(|e| err!("field `env.dual_arm`: {e}"))
+    }
+}
+
 /// An env that also publishes the names of its observation columns.
 pub trait LayoutEnv: Env + Catalogue {}
 
@@ -79,7 +101,7 @@ pub struct RunConfig {
     pub warm_start: Option<crate::warm_start::WarmStart>,
 }
 
-pub const ENVS: [&str; 2] = ["pendulum", "quadruped"];
+pub const ENVS: [&str; 3] = ["pendulum", "quadruped", "dual_arm"];
 
 impl RunConfig {
     /// Reads and validates a run config.
@@ -101,13 +123,16 @@ impl RunConfig {
         if self.env.name != "quadruped" && (self.env.sim.is_some() || self.env.task.is_some()) {
             return Err(err!("fields `env.sim` and `env.task` belong to the quadruped env, not {:?}", self.env.name));
         }
+        if self.env.name != "dual_arm" && self.env.dual_arm.is_some() {
+            return Err(err!("field `env.dual_arm` belongs to the dual_arm env, not {:?}", self.env.name));
+        }
         self.sac.validate()?;
         self.train.validate()?;
         if let Some(ws) = &self.warm_start {
             ws.validate(self)?;
         }
         // Building the env checks the selected names against its layout.
-        self.make_env().map_err(|e| if self.env.name == "quadruped" { e } else { err!("field `env.select`: {e}") })?;
+        self.make_env().map_err(|e| if self.env.name == "pendulum" { err!("field `env.select`: {e}") } else { e })?;
         Ok(())
     }
 
@@ -121,6 +146,7 @@ impl RunConfig {
         let base: Box<dyn LayoutEnv> = match self.env.name.as_str() {
             "pendulum" => Box::new(Pendulum::v1()),
             "quadruped" => Box::new(self.env.quadruped()?),
+            "dual_arm" => Box::new(self.env.dual_arm()?),
             other => return Err(err!("unknown env {other:?}")),
         };
         let env: Box<dyn LayoutEnv> =
@@ -178,6 +204,9 @@ mod tests {
             "experts/gait_recovery.toml",
             "locomotion/robust_mes.toml",
             "locomotion/robust_mes_compare.toml",
+            "dual_arm/pregrasp.toml",
+            "dual_arm/grasp.toml",
+            "dual_arm/cooperative.toml",
         ] {
             let config = RunConfig::load(&dir.join(name)).unwrap();
             let back = RunConfig::parse(&config.to_toml(), Path::new(name)).unwrap();

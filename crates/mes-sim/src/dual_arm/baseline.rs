@@ -116,11 +116,11 @@ pub enum Phase {
 }
 
 /// A tool-point target of one arm in the world, and the finger opening
-/// (each finger's travel, m) for the grasp arm.
+/// (each finger's travel, m: left, right) for the grasp arm.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToolTarget {
     pub pose: Isometry3<f64>,
-    pub fingers: f64,
+    pub fingers: [f64; 2],
 }
 
 #[derive(Debug)]
@@ -192,27 +192,7 @@ impl BaselineDualArm {
             me.phase = p;
             me.t = 0.0;
         };
-        let pregrasp = match self.phase {
-            Phase::Reach => {
-                let s = (self.t / 1.0).min(1.0);
-                if s >= 1.0 {
-                    next(Phase::Tilt, self);
-                }
-                self.push_point(0.0, 0.05 * (1.0 - s))
-            }
-            Phase::Tilt | Phase::Approach | Phase::Insert | Phase::Close => {
-                // The arc leads the box by at most `tilt_lead` and stops just past the target.
-                let c = self.config;
-                let rate = if pitch > c.tilt_target - 0.2 { c.tilt_rate / 3.0 } else { c.tilt_rate };
-                self.theta = (self.theta + rate * dt).min(pitch + c.tilt_lead).min(c.tilt_target + 0.03);
-                if self.phase == Phase::Tilt && pitch >= c.tilt_target {
-                    self.grasp = Some(self.grasp_pose(&box_pose));
-                    next(Phase::Approach, self);
-                }
-                self.push_point(self.theta, 0.0)
-            }
-            Phase::Lift | Phase::Hold => self.push_point(self.theta, 0.06),
-        };
+        let pregrasp = self.pusher(pitch, &box_pose, true);
         let c = self.config;
         // Until the fingers close, the grasp follows the box.
         if matches!(self.phase, Phase::Approach | Phase::Insert | Phase::Close) {
@@ -231,21 +211,21 @@ impl BaselineDualArm {
                 }
                 let p = from.translation.vector.lerp(&out.translation.vector, s);
                 let r = from.rotation.slerp(&out.rotation, s);
-                ToolTarget { pose: Isometry3::from_parts(Translation3::from(p), r), fingers: open }
+                ToolTarget { pose: Isometry3::from_parts(Translation3::from(p), r), fingers: [open; 2] }
             }
             (Phase::Insert, Some(g)) => {
                 let s = smooth(self.t / c.insert_s);
                 if s >= 1.0 {
                     next(Phase::Close, self);
                 }
-                ToolTarget { pose: g * Isometry3::translation(0.0, 0.0, -0.10 * (1.0 - s)), fingers: open }
+                ToolTarget { pose: g * Isometry3::translation(0.0, 0.0, -0.10 * (1.0 - s)), fingers: [open; 2] }
             }
             (Phase::Close, Some(g)) => {
                 let s = (self.t / c.close_s).min(1.0);
                 if s >= 1.0 {
                     next(Phase::Lift, self);
                 }
-                ToolTarget { pose: g, fingers: open * (1.0 - s) }
+                ToolTarget { pose: g, fingers: [open * (1.0 - s); 2] }
             }
             (Phase::Lift, Some(g)) => {
                 let s = (self.t / c.lift_s).min(1.0);
@@ -253,15 +233,60 @@ impl BaselineDualArm {
                     next(Phase::Hold, self);
                 }
                 let up = Translation3::from(g.translation.vector + Vector3::new(0.0, 0.0, c.lift * s));
-                ToolTarget { pose: Isometry3::from_parts(up, g.rotation), fingers: 0.0 }
+                ToolTarget { pose: Isometry3::from_parts(up, g.rotation), fingers: [0.0; 2] }
             }
             (Phase::Hold, Some(g)) => {
                 let up = Translation3::from(g.translation.vector + Vector3::new(0.0, 0.0, c.lift));
-                ToolTarget { pose: Isometry3::from_parts(up, g.rotation), fingers: 0.0 }
+                ToolTarget { pose: Isometry3::from_parts(up, g.rotation), fingers: [0.0; 2] }
             }
-            _ => ToolTarget { pose: grasp_rest, fingers: open },
+            _ => ToolTarget { pose: grasp_rest, fingers: [open; 2] },
         };
-        [ToolTarget { pose: pregrasp, fingers: 0.0 }, grasp]
+        [ToolTarget { pose: pregrasp, fingers: [0.0; 2] }, grasp]
+    }
+
+    /// The pregrasp arm's target when it only tilts the box and then holds
+    /// it there, never handing over (the grasp env's scripted partner).
+    pub fn pusher_target(&mut self, cell: &Cell) -> Isometry3<f64> {
+        self.t += 1.0 / 25.0;
+        let box_pose = iso(&cell.object_pose());
+        self.x = box_pose.translation.x;
+        self.pusher(cell.object_pitch(), &box_pose, false)
+    }
+
+    /// The pusher's phases; with `hand_over`, the tilt's end starts the grasp.
+    fn pusher(&mut self, pitch: f64, box_pose: &Isometry3<f64>, hand_over: bool) -> Isometry3<f64> {
+        let dt = 1.0 / 25.0;
+        match self.phase {
+            Phase::Reach => {
+                let s = (self.t / 1.0).min(1.0);
+                if s >= 1.0 {
+                    self.phase = Phase::Tilt;
+                    self.t = 0.0;
+                }
+                self.push_point(0.0, 0.05 * (1.0 - s))
+            }
+            Phase::Tilt | Phase::Approach | Phase::Insert | Phase::Close => {
+                // The arc leads the box by at most `tilt_lead` and stops just past the target.
+                let c = self.config;
+                let rate = if pitch > c.tilt_target - 0.2 { c.tilt_rate / 3.0 } else { c.tilt_rate };
+                self.theta = (self.theta + rate * dt).min(pitch + c.tilt_lead).min(c.tilt_target + 0.03);
+                if hand_over && self.phase == Phase::Tilt && pitch >= c.tilt_target {
+                    self.grasp = Some(self.grasp_pose(box_pose));
+                    self.phase = Phase::Approach;
+                    self.t = 0.0;
+                }
+                self.push_point(self.theta, 0.0)
+            }
+            Phase::Lift | Phase::Hold => self.push_point(self.theta, 0.06),
+        }
+    }
+
+    /// Where the pusher starts: 3 cm off the middle of the box's free face
+    /// on the nominal cell, the centre of the pregrasp policy's actions.
+    pub fn pusher_start(&self) -> Isometry3<f64> {
+        let mut at = self.push_point(0.0, 0.03);
+        at.translation.x = 0.0;
+        at
     }
 
     /// The grasp arm's waiting pose: its ready pose, in the world.
@@ -330,7 +355,7 @@ impl ToolMapper {
             self.q[i] = r.q;
             out.extend_from_slice(&r.q);
             if model.fingers().is_some() {
-                out.extend([targets[i].fingers; 2]);
+                out.extend(targets[i].fingers);
             }
         }
         worst

@@ -99,21 +99,45 @@ impl Default for CellRanges {
     }
 }
 
+impl CellRanges {
+    /// The ranges shrunk towards the nominal cell by `scale` in [0, 1]
+    /// (0: always the nominal cell), as curricula do (section 3.2.4).
+    pub fn scaled(&self, scale: f64) -> Self {
+        let s = scale.clamp(0.0, 1.0);
+        let nominal = CellConfig::default();
+        let around = |[lo, hi]: [f64; 2], at: f64| [at + s * (lo - at), at + s * (hi - at)];
+        Self {
+            box_size: s * self.box_size,
+            box_mass: around(self.box_mass, nominal.box_mass),
+            friction: around(self.friction, nominal.friction),
+            wall_friction: around(self.wall_friction, nominal.wall_friction),
+            box_x: s * self.box_x,
+            base_offset: s * self.base_offset,
+        }
+    }
+}
+
 impl CellConfig {
     /// A cell drawn from `ranges` with `seed` (the same seed, the same cell).
     pub fn randomised(seed: u64, ranges: &CellRanges) -> Self {
+        Self::default().randomise(seed, ranges)
+    }
+
+    /// This cell with its box and bases drawn from `ranges` with `seed`:
+    /// mass and frictions from their ranges, sizes, start and base offsets
+    /// around this cell's; the rest kept.
+    pub fn randomise(&self, seed: u64, ranges: &CellRanges) -> Self {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6475_616c_5f61_726d);
-        let nominal = Self::default();
         let mut between = |[lo, hi]: [f64; 2]| rng.random_range(lo..=hi);
         let box_mass = between(ranges.box_mass);
         let friction = between(ranges.friction);
         let wall_friction = between(ranges.wall_friction);
-        let box_size = nominal.box_size.map(|s| s * (1.0 + rng.random_range(-ranges.box_size..=ranges.box_size)));
-        let box_x = rng.random_range(-ranges.box_x..=ranges.box_x);
+        let box_size = self.box_size.map(|s| s * (1.0 + rng.random_range(-ranges.box_size..=ranges.box_size)));
+        let box_x = self.box_x + rng.random_range(-ranges.box_x..=ranges.box_x);
         let b = ranges.base_offset;
-        let base_offset = [(); 2].map(|_| [(); 3].map(|_| rng.random_range(-b..=b)));
-        Self { box_size, box_mass, friction, wall_friction, box_x, base_offset, ..nominal }
+        let base_offset = self.base_offset.map(|o| o.map(|v| v + rng.random_range(-b..=b)));
+        Self { box_size, box_mass, friction, wall_friction, box_x, base_offset, ..self.clone() }
     }
 }
 
@@ -159,6 +183,24 @@ struct ArmRt {
     base: Pose,
     /// Every collider of the arm with its link's name.
     colliders: Vec<(String, ColliderHandle)>,
+}
+
+/// What [`Cell::arm_collisions`] found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ArmCollisions {
+    pub between_arms: bool,
+    /// Per arm (pregrasp, grasp).
+    pub self_collision: [bool; 2],
+}
+
+/// A link's place along its arm: `link0`..`link7` are 0..7, the end
+/// effector or hand 8, the fingers 9.
+fn link_rank(name: &str) -> usize {
+    match name.rsplit('_').next().unwrap_or_default() {
+        "ee" | "hand" => 8,
+        "left" | "right" => 9,
+        other => other.strip_prefix("link").and_then(|k| k.parse().ok()).unwrap_or(0),
+    }
 }
 
 /// The world of the cell.
@@ -331,13 +373,56 @@ impl Cell {
     /// ends with `link` (`finger_left`, `ee`, `hand`, ...): any contact
     /// point at zero or negative distance.
     pub fn touches_object(&self, side: Side, link: &str) -> bool {
+        self.object_touched_by(side, |name| name.ends_with(link))
+    }
+
+    /// Whether the box touches any collider of `side`'s arm whose link name
+    /// `link` accepts.
+    pub fn object_touched_by(&self, side: Side, mut link: impl FnMut(&str) -> bool) -> bool {
         let object = self.pw.bodies[self.object].colliders()[0];
-        self.arms[side as usize].colliders.iter().filter(|(n, _)| n.ends_with(link)).any(|&(_, c)| {
-            self.pw
-                .narrow_phase
-                .contact_pair(c, object)
-                .is_some_and(|pair| pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0)))
+        self.arms[side as usize].colliders.iter().filter(|(n, _)| link(n)).any(|&(_, c)| {
+            self.pw.narrow_phase.contact_pair(c, object).is_some_and(|pair| {
+                // A contact point's `dist` can lag a deep press (seen: 1.5 cm
+                // reported with the shapes overlapping); an impulse cannot.
+                pair.total_impulse_magnitude() > 0.0
+                    || pair.manifolds().iter().any(|m| m.points.iter().any(|p| p.dist <= 0.0))
+            })
         })
+    }
+
+    /// Collisions the physics does not resolve: the two arms' links
+    /// overlapping each other, or an arm's links overlapping its own links
+    /// three or more joints away (rapier ignores contacts inside one
+    /// multibody, and the two arms are in one collision group). Exact shape
+    /// intersection tests of the current poses.
+    pub fn arm_collisions(&self) -> ArmCollisions {
+        let overlap = |a: ColliderHandle, b: ColliderHandle| {
+            let (pa, sa) = self.collider_now(a);
+            let (pb, sb) = self.collider_now(b);
+            rapier3d::parry::query::intersection_test(&pa, sa, &pb, sb).is_ok_and(|r| r.intersecting)
+        };
+        let [p, g] = &self.arms;
+        let between_arms = p.colliders.iter().any(|&(_, a)| g.colliders.iter().any(|&(_, b)| overlap(a, b)));
+        let self_collision = self.arms.each_ref().map(|arm| {
+            arm.colliders.iter().enumerate().any(|(i, (na, a))| {
+                arm.colliders[i + 1..]
+                    .iter()
+                    .any(|(nb, b)| link_rank(na).abs_diff(link_rank(nb)) >= 3 && overlap(*a, *b))
+            })
+        });
+        ArmCollisions { between_arms, self_collision }
+    }
+
+    /// A collider's pose from its body's (colliders follow their bodies only
+    /// at the next step, so after [`Cell::set_arm`] theirs are stale).
+    fn collider_now(&self, h: ColliderHandle) -> (Pose, &dyn rapier3d::parry::shape::Shape) {
+        let c = &self.pw.colliders[h];
+        let body = c.parent().map(|b| *self.pw.bodies[b].position());
+        let pose = match (body, c.position_wrt_parent()) {
+            (Some(b), Some(rel)) => b * *rel,
+            _ => *c.position(),
+        };
+        (pose, c.shape())
     }
 
     /// A recorder of this cell (call after placing the arms): both arms'

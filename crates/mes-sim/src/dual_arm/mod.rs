@@ -3,21 +3,32 @@
 //! table, a wall and a box ([`Cell`]), each arm held by the 400 Hz PD loop
 //! of mes-pd ([`ArmControl`]), and a scripted controller that tilts the box
 //! against the wall and grasps and lifts it ([`BaselineDualArm`],
-//! [`run_baseline`]).
+//! [`run_baseline`]); the pregrasp, grasp and cooperative tasks behind
+//! mes-env's `Env` trait ([`DualArmEnv`], [`DualArmConfig`], [`DualArmTask`])
+//! with the state catalogue of [`catalogue::VARS`].
 
 mod arm;
 mod baseline;
+pub mod catalogue;
 mod cell;
 mod control;
+mod env;
+mod env_config;
 mod rollout;
+mod task;
 
 pub use arm::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
 pub use baseline::{BaselineConfig, BaselineDualArm, Phase, ToolMapper, ToolTarget};
-pub use cell::{Cell, CellConfig, CellRanges, Side};
+pub use cell::{ArmCollisions, Cell, CellConfig, CellRanges, Side};
 pub use control::{ArmControl, arm_joint_configs};
+pub use env::DualArmEnv;
+pub use env_config::{ActionRanges, DualArmConfig, SensorNoise};
 pub use rollout::{
     DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline,
 };
+pub use task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};
 
+#[cfg(test)]
+mod env_tests;
 #[cfg(test)]
 mod tests;

@@ -1,0 +1,159 @@
+//! The dual-arm envs against mes-env's invariants and the checks.
+
+use std::path::Path;
+
+use mes_env::{Catalogue, Env, check_catalogue, check_env};
+
+use super::*;
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+fn env(task: DualArmTask) -> DualArmEnv {
+    DualArmEnv::new(DualArmConfig { episode_s: 2.0, ..DualArmConfig::new(task, root()) }).unwrap()
+}
+
+const TASKS: [DualArmTask; 3] = [DualArmTask::Pregrasp, DualArmTask::Grasp, DualArmTask::Cooperative];
+
+#[test]
+fn every_task_passes_check_env_and_its_catalogue_covers_the_observation() {
+    for task in TASKS {
+        let mut e = env(task);
+        check_env(&mut e, 3).unwrap_or_else(|err| panic!("{task:?}: {err}"));
+        check_catalogue(&e).unwrap();
+        assert_eq!(e.action_space().dim(), task.action_dim());
+        assert_eq!(e.layout().range("prev_action").unwrap().len(), task.action_dim());
+    }
+}
+
+#[test]
+fn the_paper_state_spaces_are_in_the_catalogue() {
+    let e = env(DualArmTask::Grasp);
+    // S_grasp: 9 joint positions; S_pregrasp: 7 joint positions and the pitch.
+    let (grasp, _) = e.layout().select(&["grasp_joint_pos", "finger_pos"]).unwrap();
+    let (pregrasp, _) = e.layout().select(&["pregrasp_joint_pos", "object_pitch"]).unwrap();
+    assert_eq!((grasp.dim(), pregrasp.dim()), (9, 8));
+}
+
+#[test]
+fn terms_sum_to_the_reward_within_their_bounds_and_a_seed_fixes_the_trajectory() {
+    for task in TASKS {
+        let mut a = env(task);
+        let mut b = env(task);
+        let (oa, ob) = (a.reset(Some(11)), b.reset(Some(11)));
+        assert_eq!(oa, ob, "{task:?}");
+        let weights: Vec<f64> = {
+            let r = mes_reward::Reward::load(&a.config().reward).unwrap();
+            let total = r.task().max_total();
+            r.task().terms().iter().map(|t| t.weight() / total).collect()
+        };
+        for k in 0..30 {
+            let action: Vec<f32> = (0..task.action_dim()).map(|i| ((k * 7 + i * 3) % 11) as f32 / 5.0 - 1.0).collect();
+            let (sa, sb) = (a.step(&action), b.step(&action));
+            assert_eq!(sa, sb, "{task:?} step {k}");
+            let sum: f64 = sa.info.reward_terms.iter().map(|(_, v)| v).sum();
+            assert!((sum - sa.reward).abs() < 1e-12, "{task:?}: {sum} vs {}", sa.reward);
+            for ((name, v), w) in sa.info.reward_terms.iter().zip(&weights) {
+                assert!((0.0..=w + 1e-12).contains(v), "{task:?} {name} = {v} outside [0, {w}]");
+            }
+            assert!(sa.reward <= a.max_reward() + 1e-12);
+            assert_eq!(sa.info.joint_pos_action_units.len(), task.action_dim());
+            if sa.terminated || sa.truncated {
+                break;
+            }
+        }
+    }
+}
+
+#[test]
+fn a_nan_action_ends_the_episode_as_unstable_and_the_next_reset_recovers() {
+    for task in TASKS {
+        let mut e = env(task);
+        e.reset(Some(1));
+        let mut action = vec![0.0; task.action_dim()];
+        action[1] = f32::NAN;
+        let s = e.step(&action);
+        assert!(s.terminated && s.info.unstable && s.reward == 0.0, "{task:?}");
+        assert!(e.step(&vec![0.0; task.action_dim()]).info.unstable, "{task:?}: stays over");
+        e.reset(Some(1));
+        assert!(!e.step(&vec![0.0; task.action_dim()]).info.unstable, "{task:?}");
+    }
+}
+
+#[test]
+fn the_grasp_task_starts_with_the_box_tilted_near_the_nominal_grasp_pose() {
+    let nominal = DualArmConfig { randomisation_scale: 0.0, ..DualArmConfig::new(DualArmTask::Grasp, root()) };
+    let mut e = DualArmEnv::new(nominal).unwrap();
+    e.reset(Some(0));
+    let m = e.measurement();
+    assert!(m.pitch.to_degrees() > 40.0, "pitch {:.1} deg", m.pitch.to_degrees());
+    let nominal = e.nominal_poses()[1].translation.vector;
+    let goal = nalgebra_vec(m.grasp_goal);
+    assert!((goal - nominal).norm() < 0.05, "p_d {goal:?} vs nominal {nominal:?}");
+}
+
+fn nalgebra_vec(v: [f64; 3]) -> rapier3d::prelude::nalgebra::Vector3<f64> {
+    rapier3d::prelude::nalgebra::Vector3::from(v)
+}
+
+#[test]
+fn holding_the_nominal_pusher_pose_earns_contact_and_the_pose_reads_back_as_the_action() {
+    // Action 0 is 3 cm off the box's face; 5 cm towards the wall (+y)
+    // presses the ball on the box.
+    let config = DualArmConfig {
+        randomisation_scale: 0.0,
+        noise: SensorNoise::none(),
+        ..DualArmConfig::new(DualArmTask::Pregrasp, root())
+    };
+    let mut e = DualArmEnv::new(config).unwrap();
+    e.reset(Some(0));
+    let push = [0.0, 0.05 / 0.15, 0.0, 0.0, 0.0, 0.0];
+    let mut last = None;
+    for _ in 0..50 {
+        last = Some(e.step(&push));
+    }
+    let last = last.unwrap();
+    assert!(e.measurement().pusher_contact, "{:?}", last.info.reward_terms);
+    assert!((last.info.reward_terms[0].1 - 0.25).abs() < 1e-12, "contact pays w 1 of 4");
+    // The compliant arm is held off its target by the box: within 4 cm
+    // (0.27 action units) on each axis.
+    let q_t = &last.info.joint_pos_action_units;
+    for (k, (&q, &a)) in q_t.iter().zip(&push).take(3).enumerate() {
+        assert!((q - a).abs() < 0.27, "axis {k}: {q_t:?}");
+    }
+}
+
+#[test]
+fn a_bad_reward_term_or_config_value_is_an_error_naming_it() {
+    let dir = std::env::temp_dir().join(format!("mes-dual-arm-reward-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bad.toml");
+    std::fs::write(&file, "name = \"x\"\n[task]\nweight = 1.0\n[[task.terms]]\nname = \"base_height\"\nweight = 1.0\nkernel = \"rbf\"\ntolerance = 0.1\n").unwrap();
+    let config = DualArmConfig { reward: file.clone(), ..DualArmConfig::new(DualArmTask::Pregrasp, root()) };
+    let err = DualArmEnv::new(config).unwrap_err().to_string();
+    assert!(err.contains("bad.toml") && err.contains("task.terms[0].name") && err.contains("base_height"), "{err}");
+    let config = DualArmConfig { randomisation_scale: 2.0, ..DualArmConfig::new(DualArmTask::Grasp, root()) };
+    let err = DualArmEnv::new(config).unwrap_err().to_string();
+    assert!(err.contains("dual_arm.randomisation_scale") && err.contains('2'), "{err}");
+}
+
+#[test]
+fn the_baseline_collides_nothing_and_randomised_cells_differ() {
+    let (pre, grasp) = (
+        ArmModel::load(root().join("assets/dual_arm/panda_pregrasp.urdf")).unwrap(),
+        ArmModel::load(root().join("assets/dual_arm/panda_grasp.urdf")).unwrap(),
+    );
+    let mut worst = ArmCollisions::default();
+    run_baseline(&pre, &grasp, &CellConfig::default(), BaselineConfig::default(), 8.0, &mut |cell, _| {
+        let c = cell.arm_collisions();
+        worst.between_arms |= c.between_arms;
+        worst.self_collision[0] |= c.self_collision[0];
+        worst.self_collision[1] |= c.self_collision[1];
+    })
+    .unwrap();
+    assert_eq!(worst, ArmCollisions::default());
+    let mut e = env(DualArmTask::Pregrasp);
+    let starts: Vec<Vec<f32>> = (0..3).map(|s| e.reset(Some(s))).collect();
+    assert!(starts[0] != starts[1] && starts[1] != starts[2]);
+}
