@@ -30,6 +30,9 @@ pub struct BaselineConfig {
     pub push_depth: f64,
     /// Contact height below the box's top edge, m (0.015).
     pub contact_below_top: f64,
+    /// Where along the box the ball pushes, from its centre, m (0; negative
+    /// keeps it in front of a wall that ends before the box's +x end).
+    pub push_x: f64,
     /// Arc speed, rad/s (0.3), and how far it may lead the measured pitch (0.1 rad).
     pub tilt_rate: f64,
     pub tilt_lead: f64,
@@ -57,6 +60,7 @@ impl Default for BaselineConfig {
             tilt_target: 47f64.to_radians(),
             push_depth: 0.02,
             contact_below_top: 0.015,
+            push_x: 0.0,
             tilt_rate: 0.3,
             tilt_lead: 0.1,
             grasp_inset: 0.035,
@@ -84,6 +88,7 @@ impl BaselineConfig {
         check("tilt_target", self.tilt_target, 0.1, 1.4)?;
         check("push_depth", self.push_depth, 0.0, 0.05)?;
         check("contact_below_top", self.contact_below_top, 0.0, 0.05)?;
+        check("push_x", self.push_x, -0.2, 0.2)?;
         check("tilt_rate", self.tilt_rate, 0.01, 3.0)?;
         check("tilt_lead", self.tilt_lead, 0.0, 1.0)?;
         check("grasp_inset", self.grasp_inset, 0.0, 0.1)?;
@@ -175,7 +180,7 @@ impl BaselineDualArm {
         let (ly, lz) = (-(c.box_size[1] + 0.025 - self.config.push_depth + back), -self.config.contact_below_top);
         let y = qy + ly * theta.cos() + lz * theta.sin();
         let z = qz - ly * theta.sin() + lz * theta.cos();
-        let x = self.x;
+        let x = self.x + self.config.push_x;
         Isometry3::from_parts(Translation3::new(x, y, z), self.down)
     }
 

@@ -20,6 +20,9 @@ const ARM: Group = Group::GROUP_1;
 const FIXED: Group = Group::GROUP_2;
 const OBJECT: Group = Group::GROUP_3;
 
+/// The wall's -x end is at x = -`WALL_START_X`, m.
+const WALL_START_X: f64 = 0.25;
+
 /// Sizes, masses and frictions of the cell, from TOML. Lengths in m, the
 /// table top at z = 0, the arms' bases on it at x = -`arm_spacing` / 2
 /// (pregrasp arm, facing +x) and +`arm_spacing` / 2 (grasp arm, facing -x).
@@ -29,9 +32,12 @@ pub struct CellConfig {
     /// Distance between the two arms' bases, m (typically 0.9).
     pub arm_spacing: f64,
     /// The wall: along x, its face towards the arms at y = `wall_y`, m
-    /// (0.30); `wall_height` m tall (0.2).
+    /// (0.30); `wall_height` m tall (0.2); from x = -0.25 to `wall_end_x`
+    /// (0.25; below about 0.04 the box's +x end overhangs the wall's end,
+    /// which leaves the hand, 20 cm across its fingers, room beside it).
     pub wall_y: f64,
     pub wall_height: f64,
+    pub wall_end_x: f64,
     /// Box edge lengths along x, y (towards the wall) and z, m (0.20,
     /// 0.12, 0.04: the 4 cm thickness is the only width the 8 cm gripper
     /// stroke spans).
@@ -57,6 +63,7 @@ impl Default for CellConfig {
             arm_spacing: 0.9,
             wall_y: 0.30,
             wall_height: 0.20,
+            wall_end_x: 0.25,
             box_size: [0.20, 0.12, 0.04],
             box_mass: 0.3,
             box_x: 0.0,
@@ -153,6 +160,9 @@ impl CellConfig {
         pos("cell.arm_spacing", self.arm_spacing, 0.3, 2.0)?;
         pos("cell.wall_y", self.wall_y, 0.05, 0.8)?;
         pos("cell.wall_height", self.wall_height, 0.01, 1.0)?;
+        if !(self.wall_end_x.is_finite() && (-0.3..=0.5).contains(&self.wall_end_x)) {
+            return Err(SimError::config("cell.wall_end_x", self.wall_end_x, "must be in [-0.3, 0.5] m"));
+        }
         for (i, &s) in self.box_size.iter().enumerate() {
             pos(&format!("cell.box_size[{i}]"), s, 0.005, 0.5)?;
         }
@@ -238,10 +248,10 @@ impl Cell {
                 .collision_groups(InteractionGroups::new(FIXED, ARM | OBJECT, InteractionTestMode::And))
         };
         pw.colliders.insert(fixed(ColliderBuilder::cuboid(0.9, 0.6, 0.025), 0.0, 0.0, -0.025, config.friction));
-        let wall_half = [0.25, 0.02, config.wall_height / 2.0];
+        let wall_half = [(config.wall_end_x + WALL_START_X) / 2.0, 0.02, config.wall_height / 2.0];
         pw.colliders.insert(fixed(
             ColliderBuilder::cuboid(wall_half[0] as Real, wall_half[1] as Real, wall_half[2] as Real),
-            0.0,
+            config.wall_end_x - wall_half[0],
             config.wall_y + wall_half[1],
             wall_half[2],
             config.wall_friction,

@@ -157,4 +157,3 @@ fn the_baseline_collides_nothing_and_randomised_cells_differ() {
     let starts: Vec<Vec<f32>> = (0..3).map(|s| e.reset(Some(s))).collect();
     assert!(starts[0] != starts[1] && starts[1] != starts[2]);
 }
-
