@@ -36,6 +36,10 @@ pub struct PlayArgs {
     /// Parameters of the dual arm's `baseline` (a TOML `BaselineConfig`).
     #[arg(long)]
     baseline: Option<PathBuf>,
+    /// The dual arm's cell (a TOML `CellConfig`, e.g.
+    /// `configs/dual_arm/scenes/torus.toml`); `--seed` > 0 randomises around it.
+    #[arg(long)]
+    cell: Option<PathBuf>,
     #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     seconds: f64,
     #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
@@ -99,6 +103,7 @@ pub fn run(args: &PlayArgs) -> Result<()> {
                 seconds: args.seconds,
                 seed: args.seed,
                 baseline: args.baseline.as_deref(),
+                cell: args.cell.as_deref(),
                 out: args.out.as_deref(),
                 html: args.html.as_deref(),
                 output: args.output,

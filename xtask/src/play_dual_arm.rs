@@ -20,6 +20,7 @@ pub struct DualArmPlay<'a> {
     /// 0: the nominal cell; else a cell of the training ranges.
     pub seed: u64,
     pub baseline: Option<&'a Path>,
+    pub cell: Option<&'a Path>,
     pub out: Option<&'a Path>,
     pub html: Option<&'a Path>,
     pub output: crate::report::Output,
@@ -30,22 +31,23 @@ pub fn models() -> Result<(ArmModel, ArmModel)> {
     Ok((ArmModel::load(dir.join("panda_pregrasp.urdf"))?, ArmModel::load(dir.join("panda_grasp.urdf"))?))
 }
 
+/// A TOML file's value, or the default without a file.
+fn read_toml<T: serde::de::DeserializeOwned + Default>(path: Option<&Path>) -> Result<T> {
+    let Some(path) = path else { return Ok(T::default()) };
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    toml::from_str(&text).with_context(|| format!("{}", path.display()))
+}
+
 pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
     if p.controller != "baseline" {
         bail!("--controller {:?}: the dual arm's controller is `baseline`", p.controller);
     }
     let (pre, grasp) = models()?;
-    let baseline = match p.baseline {
-        None => BaselineConfig::default(),
-        Some(path) => {
-            let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-            let c: BaselineConfig = toml::from_str(&text).with_context(|| format!("{}", path.display()))?;
-            c.validate().map_err(|e| e.in_file(path.display().to_string()))?;
-            c
-        }
-    };
-    let config =
-        if p.seed == 0 { CellConfig::default() } else { CellConfig::randomised(p.seed, &CellRanges::default()) };
+    let baseline: BaselineConfig = read_toml(p.baseline)?;
+    baseline.validate().map_err(|e| e.in_file(p.baseline.map_or("--baseline".into(), |f| f.display().to_string())))?;
+    let nominal: CellConfig = read_toml(p.cell)?;
+    nominal.validate().map_err(|e| e.in_file(p.cell.map_or("--cell".into(), |f| f.display().to_string())))?;
+    let config = if p.seed == 0 { nominal } else { nominal.randomise(p.seed, &CellRanges::default()) };
     let series = [
         ("tilt", "box", "deg"),
         ("lift", "lift", "m"),

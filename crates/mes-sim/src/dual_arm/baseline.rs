@@ -176,8 +176,9 @@ impl BaselineDualArm {
     /// the wall, `theta` up from flat, `back` m away from the face.
     fn push_point(&self, theta: f64, back: f64) -> Isometry3<f64> {
         let c = &self.cell;
-        let (qy, qz) = (c.wall_y, c.box_size[2]);
-        let (ly, lz) = (-(c.box_size[1] + 0.025 - self.config.push_depth + back), -self.config.contact_below_top);
+        let extent = c.object_extent();
+        let (qy, qz) = (c.wall_y, extent[2]);
+        let (ly, lz) = (-(extent[1] + 0.025 - self.config.push_depth + back), -self.config.contact_below_top);
         let y = qy + ly * theta.cos() + lz * theta.sin();
         let z = qz - ly * theta.sin() + lz * theta.cos();
         let x = self.x + self.config.push_x;
@@ -304,7 +305,8 @@ impl BaselineDualArm {
     /// +y, downhill), the fingers closing along its thickness.
     pub fn grasp_pose(&self, box_pose: &Isometry3<f64>) -> Isometry3<f64> {
         let c = &self.cell;
-        let local = Vector3::new(c.box_size[0] / 2.0 - self.config.grasp_inset, -self.config.grasp_towards_top, 0.0);
+        let local =
+            Vector3::new(c.object_extent()[0] / 2.0 - self.config.grasp_inset, -self.config.grasp_towards_top, 0.0);
         let p = box_pose * rapier3d::prelude::nalgebra::Point3::from(local);
         let r = box_pose.rotation;
         let b = self.config.approach_tilt;

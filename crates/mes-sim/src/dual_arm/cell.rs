@@ -13,6 +13,7 @@ use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 use serde::{Deserialize, Serialize};
 
 use super::arm::{ARM_JOINTS, ArmModel};
+use super::scene::{CellObject, CellSupport, insert_object, insert_support};
 use crate::SimError;
 
 /// Collision groups: arms, the fixed scene (table, wall), the object.
@@ -55,6 +56,15 @@ pub struct CellConfig {
     pub base_offset: [[f64; 3]; 2],
     /// Physics substeps per 400 Hz step (rapier's `num_solver_iterations`).
     pub substeps: usize,
+    /// The object (the box, or a torus: section 5.5) and what it leans on
+    /// (the flat wall, or a round one).
+    pub object: CellObject,
+    pub support: CellSupport,
+    /// The torus's centre-line radius, m (0.07: 18 cm across, like the box's
+    /// 20 cm length; its tube is `box_size[2]` thick).
+    pub torus_radius: f64,
+    /// The round wall's radius, m (0.3).
+    pub round_wall_radius: f64,
 }
 
 impl Default for CellConfig {
@@ -71,6 +81,10 @@ impl Default for CellConfig {
             wall_friction: 0.3,
             base_offset: [[0.0; 3]; 2],
             substeps: 4,
+            object: CellObject::Box,
+            support: CellSupport::Wall,
+            torus_radius: 0.07,
+            round_wall_radius: 0.3,
         }
     }
 }
@@ -175,6 +189,8 @@ impl CellConfig {
         if let Some(v) = self.base_offset.iter().flatten().find(|v| !(v.is_finite() && v.abs() <= 0.1)) {
             return Err(SimError::config("cell.base_offset", v, "each must be in [-0.1, 0.1] m"));
         }
+        pos("cell.torus_radius", self.torus_radius, self.box_size[2] / 2.0, 0.3)?;
+        pos("cell.round_wall_radius", self.round_wall_radius, 0.05, 5.0)?;
         if !(1..=20).contains(&self.substeps) {
             return Err(SimError::config("cell.substeps", self.substeps, "must be in [1, 20]"));
         }
@@ -218,6 +234,7 @@ pub struct Cell {
     pw: PhysicsWorld,
     arms: [ArmRt; 2],
     object: RigidBodyHandle,
+    object_colliders: Vec<ColliderHandle>,
     dt: f64,
 }
 
@@ -248,29 +265,9 @@ impl Cell {
                 .collision_groups(InteractionGroups::new(FIXED, ARM | OBJECT, InteractionTestMode::And))
         };
         pw.colliders.insert(fixed(ColliderBuilder::cuboid(0.9, 0.6, 0.025), 0.0, 0.0, -0.025, config.friction));
-        let wall_half = [(config.wall_end_x + WALL_START_X) / 2.0, 0.02, config.wall_height / 2.0];
-        pw.colliders.insert(fixed(
-            ColliderBuilder::cuboid(wall_half[0] as Real, wall_half[1] as Real, wall_half[2] as Real),
-            config.wall_end_x - wall_half[0],
-            config.wall_y + wall_half[1],
-            wall_half[2],
-            config.wall_friction,
-        ));
-        let [bx, by, bz] = config.box_size.map(|s| (s / 2.0) as Real);
-        let object = pw.bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(Vector::new(config.box_x as Real, config.wall_y as Real - by, bz))
-                .can_sleep(false),
-        );
-        let volume = (8.0 * bx * by * bz) as f64;
-        pw.colliders.insert_with_parent(
-            ColliderBuilder::cuboid(bx, by, bz)
-                .density((config.box_mass / volume) as Real)
-                .friction(config.friction as Real)
-                .collision_groups(InteractionGroups::new(OBJECT, ARM | FIXED, InteractionTestMode::And)),
-            object,
-            &mut pw.bodies,
-        );
+        insert_support(&mut pw, config, WALL_START_X, fixed);
+        let groups = InteractionGroups::new(OBJECT, ARM | FIXED, InteractionTestMode::And);
+        let (object, object_colliders) = insert_object(&mut pw, config, groups);
         let half = config.arm_spacing / 2.0;
         let at = |x: f64, [dx, dy, dz]: [f64; 3]| Vector::new((x + dx) as Real, dy as Real, dz as Real);
         let bases = [
@@ -279,7 +276,7 @@ impl Cell {
         ];
         let arms = [(pregrasp, bases[0]), (grasp, bases[1])].map(|(m, base)| insert_arm(&mut pw, m, base, config));
         let [a, b] = arms;
-        Ok(Self { pw, arms: [a?, b?], object, dt })
+        Ok(Self { pw, arms: [a?, b?], object, object_colliders, dt })
     }
 
     pub fn dt(&self) -> f64 {
@@ -389,8 +386,8 @@ impl Cell {
     /// Whether the box touches any collider of `side`'s arm whose link name
     /// `link` accepts.
     pub fn object_touched_by(&self, side: Side, mut link: impl FnMut(&str) -> bool) -> bool {
-        let object = self.pw.bodies[self.object].colliders()[0];
-        self.arms[side as usize].colliders.iter().filter(|(n, _)| link(n)).any(|&(_, c)| {
+        let arm = self.arms[side as usize].colliders.iter().filter(|(n, _)| link(n));
+        arm.flat_map(|&(_, c)| self.object_colliders.iter().map(move |&o| (c, o))).any(|(c, object)| {
             self.pw.narrow_phase.contact_pair(c, object).is_some_and(|pair| {
                 // A contact point's `dist` can lag a deep press (seen: 1.5 cm
                 // reported with the shapes overlapping); an impulse cannot.
@@ -442,8 +439,7 @@ impl Cell {
         for arm in &self.arms {
             moving.extend(arm.colliders.iter().map(|(n, h)| (n.clone(), crate::ShapeRole::Link, *h)));
         }
-        let object = self.pw.bodies[self.object].colliders()[0];
-        moving.push(("box".into(), crate::ShapeRole::Object, object));
+        moving.extend(self.object_colliders.iter().map(|&c| ("object".to_owned(), crate::ShapeRole::Object, c)));
         let mut r = crate::Recorder::from_physics(&self.pw, &moving, title, 25.0, series)?;
         let p = self.object_pose().translation;
         r.set_camera(crate::Camera { target: [p.x as f64, p.y as f64, 0.1], distance: 1.1 });

@@ -324,7 +324,7 @@ impl DualArmEnv {
 /// at the wall (its free end up).
 fn nominal_grasp(partner: &BaselineDualArm, config: &DualArmConfig) -> Isometry3<f64> {
     let c = &config.cell;
-    let [_, by, bz] = c.box_size.map(|s| s / 2.0);
+    let [_, by, bz] = c.object_extent().map(|s| s / 2.0);
     let pivot = Vector3::new(0.0, c.wall_y, 2.0 * bz);
     let rest = Isometry3::translation(0.0, c.wall_y - by, bz);
     let turn = Rotation3::from_axis_angle(&Vector3::x_axis(), -config.pitch_target_deg.to_radians());

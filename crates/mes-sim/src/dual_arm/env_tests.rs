@@ -157,3 +157,36 @@ fn the_baseline_collides_nothing_and_randomised_cells_differ() {
     let starts: Vec<Vec<f32>> = (0..3).map(|s| e.reset(Some(s))).collect();
     assert!(starts[0] != starts[1] && starts[1] != starts[2]);
 }
+
+#[test]
+fn the_test_scenes_build_rest_still_and_record() {
+    let (pre, grasp) = (
+        ArmModel::load(root().join("assets/dual_arm/panda_pregrasp.urdf")).unwrap(),
+        ArmModel::load(root().join("assets/dual_arm/panda_grasp.urdf")).unwrap(),
+    );
+    for (object, support) in [
+        (CellObject::Torus, CellSupport::Wall),
+        (CellObject::Box, CellSupport::RoundWall),
+        (CellObject::Torus, CellSupport::RoundWall),
+    ] {
+        let config = CellConfig { object, support, ..CellConfig::default() };
+        let (mut cell, _) = ready_cell(&pre, &grasp, &config).unwrap();
+        let mass = cell.physics().bodies[cell.object()].mass() as f64;
+        assert!((mass - config.box_mass).abs() < 1e-3 * config.box_mass, "{object:?}: {mass} kg");
+        let start = cell.object_pose().translation;
+        // Against the support, on the table: the bounding box's wall side at the wall.
+        let extent = config.object_extent();
+        assert!(
+            (start.y as f64 + extent[1] / 2.0 - config.wall_y).abs() < 1e-6
+                && (start.z as f64 - extent[2] / 2.0).abs() < 1e-6
+        );
+        for _ in 0..800 {
+            cell.step();
+        }
+        let moved = (cell.object_pose().translation - start).length();
+        assert!(moved < 1e-3, "{object:?} on {support:?} moved {moved} m in 2 s");
+        let shapes = cell.recorder("scene", &[]).unwrap().finish().shapes.len();
+        let expected = if object == CellObject::Torus { 12 } else { 1 };
+        assert!(shapes >= expected + 2, "{object:?}: {shapes} shapes");
+    }
+}

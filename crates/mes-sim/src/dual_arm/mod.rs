@@ -15,6 +15,7 @@ mod control;
 mod env;
 mod env_config;
 mod rollout;
+mod scene;
 mod task;
 
 pub use arm::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
@@ -26,6 +27,7 @@ pub use env_config::{ActionRanges, DualArmConfig, SensorNoise};
 pub use rollout::{
     DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline,
 };
+pub use scene::{CellObject, CellSupport};
 pub use task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};
 
 #[cfg(test)]
