@@ -308,7 +308,7 @@ mod tests {
             }
         }
         loaded.sort();
-        assert_eq!(loaded, ["gait_recovery", "locomotion", "stand"]);
+        assert_eq!(loaded, ["cooperative", "gait_recovery", "grasp", "locomotion", "pregrasp", "stand"]);
     }
 
     /// Weights by quantity: a `<quantity>.<label>` term adds to its quantity's.
@@ -356,6 +356,20 @@ mod tests {
         let (w_imit, imit) = load("locomotion.toml").imitation().map(|(w, r)| (w, r.clone())).unwrap();
         assert_eq!(w_imit, 0.7);
         assert_eq!((imit.w_q, imit.w_qdot, imit.w_contact, imit.w_eef), (0.5, 0.2, 0.05, 0.25));
+    }
+
+    /// Section 5.3.2: pregrasp w_contact 1 and w_object 3 on the one-sided
+    /// pitch residual; grasp w_contact 1 and w_ef 1.
+    #[test]
+    fn shipped_dual_arm_rewards_carry_the_papers_weights() {
+        let load = |name: &str| Reward::load(configs_dir().join(name)).unwrap();
+        let pregrasp = load("pregrasp.toml");
+        assert_eq!(weights(&pregrasp), [("ee_contact", 1.0), ("object_pitch", 3.0)]);
+        assert_eq!(pregrasp.task().terms()[0].kernel(), Kernel::Indicator);
+        assert!(matches!(pregrasp.task().terms()[1].kernel(), Kernel::OneSidedRbf { .. }));
+        assert_eq!(weights(&load("grasp.toml")), [("finger_contact", 1.0), ("ef_position", 1.0)]);
+        let cooperative = load("cooperative.toml");
+        assert_eq!(&weights(&cooperative)[..2], [("ee_contact", 1.0), ("object_pitch", 3.0)]);
     }
 
     #[test]
