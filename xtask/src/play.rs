@@ -97,9 +97,9 @@ pub fn run(args: &PlayArgs) -> Result<()> {
     match args.robot.as_str() {
         "quadruped" => {}
         "dual-arm" => {
-            let controller = args.controller.as_deref().context("--robot dual-arm plays --controller baseline")?;
             return crate::play_dual_arm::run(&crate::play_dual_arm::DualArmPlay {
-                controller,
+                controller: args.controller.as_deref(),
+                checkpoint: args.checkpoint.as_deref(),
                 seconds: args.seconds,
                 seed: args.seed,
                 baseline: args.baseline.as_deref(),

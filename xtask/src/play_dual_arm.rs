@@ -1,21 +1,28 @@
-//! `cargo xtask play --robot dual-arm --controller baseline`: the scripted
-//! dual-arm baseline (`mes_sim::dual_arm::BaselineDualArm`) on the cell:
-//! a summary, and with `--out` a trace, a plot of tilt and finger contact
-//! over time and the recording; with `--html` the replay page.
+//! `cargo xtask play --robot dual-arm --controller baseline` (the scripted
+//! `mes_sim::dual_arm::BaselineDualArm` on the cell) or `--checkpoint RUN`
+//! (a policy trained on a `dual_arm` env, in its run's env): a summary, and
+//! with `--out` a trace, a plot of tilt and finger contact over time and
+//! the recording; with `--html` the replay page.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
+use mes_env::Env;
+use mes_sac::{PolicyWorkspace, forward_one, scale_action};
+use mes_sim::Recording;
 use mes_sim::dual_arm::{
-    ArmModel, BaselineConfig, CellConfig, CellRanges, DualArmSample, DualArmSummary, run_baseline,
+    ArmModel, BaselineConfig, Cell, CellConfig, CellRanges, DualArmSample, DualArmSummary, run_baseline, sample,
+    summarise,
 };
 use plotters::prelude::*;
 
 use mes_pipeline::workspace_root;
 
 pub struct DualArmPlay<'a> {
-    pub controller: &'a str,
+    /// Exactly one of a controller (`baseline`) and a trained policy.
+    pub controller: Option<&'a str>,
+    pub checkpoint: Option<&'a Path>,
     pub seconds: f64,
     /// 0: the nominal cell; else a cell of the training ranges.
     pub seed: u64,
@@ -38,9 +45,58 @@ fn read_toml<T: serde::de::DeserializeOwned + Default>(path: Option<&Path>) -> R
     toml::from_str(&text).with_context(|| format!("{}", path.display()))
 }
 
+/// The series every dual-arm recording plots.
+const SERIES: [(&str, &str, &str); 4] = [
+    ("tilt", "box", "deg"),
+    ("lift", "lift", "m"),
+    ("left finger", "fingers", "on"),
+    ("right finger", "fingers", "on"),
+];
+
+/// Records frames of a cell; keeps the first error.
+#[derive(Default)]
+struct CellRecorder {
+    recorder: Option<mes_sim::Recorder>,
+    error: Option<mes_sim::SimError>,
+}
+
+impl CellRecorder {
+    fn observe(&mut self, title: &str, cell: &Cell, s: &DualArmSample) {
+        if self.recorder.is_none() && self.error.is_none() {
+            match cell.recorder(title, &SERIES) {
+                Ok(r) => self.recorder = Some(r),
+                Err(e) => self.error = Some(e),
+            }
+        }
+        if let Some(r) = &mut self.recorder {
+            let contacts = s.left_finger_on as u8 | (s.right_finger_on as u8) << 1;
+            let values = [s.tilt_deg, s.lift_m, s.left_finger_on as u8 as f64, s.right_finger_on as u8 as f64];
+            r.frame_physics(cell.physics(), s.time_s, contacts, None, &values);
+        }
+    }
+
+    fn finish(self) -> Result<Recording> {
+        if let Some(e) = self.error {
+            return Err(e.into());
+        }
+        Ok(self.recorder.context("no frame recorded")?.finish())
+    }
+}
+
 pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
-    if p.controller != "baseline" {
-        bail!("--controller {:?}: the dual arm's controller is `baseline`", p.controller);
+    let (title, config, summary, trace, recording) = match (p.controller, p.checkpoint) {
+        (Some(controller), None) => play_baseline(p, controller)?,
+        (None, Some(ck)) => play_policy(p, ck)?,
+        _ => bail!("--robot dual-arm plays exactly one of --controller baseline and --checkpoint"),
+    };
+    report(p, &title, &config, &summary, &trace, &recording)
+}
+
+type Played = (String, CellConfig, DualArmSummary, Vec<DualArmSample>, Recording);
+
+fn play_baseline(p: &DualArmPlay<'_>, controller: &str) -> Result<Played> {
+    if controller != "baseline" {
+        bail!("--controller {controller:?}: the dual arm's controller is `baseline`");
     }
     let (pre, grasp) = models()?;
     let baseline: BaselineConfig = read_toml(p.baseline)?;
@@ -48,46 +104,91 @@ pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
     let nominal: CellConfig = read_toml(p.cell)?;
     nominal.validate().map_err(|e| e.in_file(p.cell.map_or("--cell".into(), |f| f.display().to_string())))?;
     let config = if p.seed == 0 { nominal } else { nominal.randomise(p.seed, &CellRanges::default()) };
-    let series = [
-        ("tilt", "box", "deg"),
-        ("lift", "lift", "m"),
-        ("left finger", "fingers", "on"),
-        ("right finger", "fingers", "on"),
-    ];
-    let mut recorder = None;
-    let mut error = None;
-    let (summary, trace) = run_baseline(&pre, &grasp, &config, baseline, p.seconds, &mut |cell, s: &DualArmSample| {
-        if recorder.is_none() && error.is_none() {
-            match cell.recorder("dual-arm baseline", &series) {
-                Ok(r) => recorder = Some(r),
-                Err(e) => error = Some(e),
-            }
-        }
-        if let Some(r) = &mut recorder {
-            let contacts = s.left_finger_on as u8 | (s.right_finger_on as u8) << 1;
-            let values = [s.tilt_deg, s.lift_m, s.left_finger_on as u8 as f64, s.right_finger_on as u8 as f64];
-            r.frame_physics(cell.physics(), s.time_s, contacts, None, &values);
-        }
-    })?;
-    if let Some(e) = error {
-        return Err(e.into());
+    let title = "dual-arm baseline".to_owned();
+    let mut rec = CellRecorder::default();
+    let (summary, trace) =
+        run_baseline(&pre, &grasp, &config, baseline, p.seconds, &mut |cell, s| rec.observe(&title, cell, s))?;
+    Ok((title, config, summary, trace, rec.finish()?))
+}
+
+/// A trained policy, deterministic (the mean action), in its run's env
+/// reset with `--seed` (the env draws the cell and the noise from it).
+fn play_policy(p: &DualArmPlay<'_>, ck: &Path) -> Result<Played> {
+    if p.baseline.is_some() || p.cell.is_some() {
+        bail!("--baseline and --cell belong to --controller baseline; a policy plays in its run's env");
     }
-    let recording = recorder.context("no frame recorded")?.finish();
-    let mut json = serde_json::to_value(&summary)?;
+    let (actor, config, dir) = crate::evaluate::load_policy(ck)?;
+    if config.env.name != "dual_arm" || config.env.random_inputs > 0 {
+        bail!(
+            "{}: `env.name` = {:?}: --robot dual-arm plays runs on the dual_arm env without random inputs",
+            dir.display(),
+            config.env.name
+        );
+    }
+    let mut spec = config.env.clone();
+    if let Some(d) = spec.dual_arm.as_mut() {
+        d.episode_s = d.episode_s.max(p.seconds + 1.0);
+    }
+    let mut env = spec.dual_arm()?;
+    let columns = match &spec.select {
+        Some(vars) => mes_env::Catalogue::layout(&env).columns(vars)?,
+        None => (0..env.observation_space().dim()).collect(),
+    };
+    let space = env.action_space().clone();
+    crate::play::check_actor_fits(&actor, columns.len(), space.dim(), &dir)?;
+    let mut ws = PolicyWorkspace::new(&actor);
+    let d = space.dim();
+    let (mut raw, mut a) = (vec![0.0f32; 2 * d], vec![0.0f32; d]);
+    let title = format!("policy {}", dir.display());
+    let mut rec = CellRecorder::default();
+    let mut full = env.reset(Some(p.seed));
+    let z0 = env.cell().object_pose().translation.z as f64;
+    let mut trace = vec![sample(env.cell(), 0.0, "policy", 0.0, z0)];
+    rec.observe(&title, env.cell(), &trace[0]);
+    let mut unstable = false;
+    for k in 1..=(p.seconds * 25.0).round() as usize {
+        let obs: Vec<f32> = columns.iter().map(|&c| full[c]).collect();
+        forward_one(&actor, &obs, &mut ws, &mut raw);
+        let squashed: Vec<f32> = raw[..d].iter().map(|x| x.tanh()).collect();
+        scale_action(&squashed, space.low(), space.high(), &mut a);
+        let step = env.step(&a);
+        let s = sample(env.cell(), k as f64 / 25.0, "policy", env.ik_error(), z0);
+        rec.observe(&title, env.cell(), &s);
+        trace.push(s);
+        full = step.obs;
+        if step.terminated || step.truncated {
+            unstable = step.info.unstable;
+            break;
+        }
+    }
+    let cell = env.config().cell.clone();
+    Ok((title, cell, summarise(&trace, unstable), trace, rec.finish()?))
+}
+
+fn report(
+    p: &DualArmPlay<'_>,
+    title: &str,
+    config: &CellConfig,
+    summary: &DualArmSummary,
+    trace: &[DualArmSample],
+    recording: &Recording,
+) -> Result<()> {
+    let mut json = serde_json::to_value(summary)?;
     json["seed"] = p.seed.into();
-    json["cell"] = serde_json::to_value(&config)?;
+    json["cell"] = serde_json::to_value(config)?;
+    json["controller"] = title.into();
     if let Some(out) = p.out {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-        std::fs::write(out.join("trace.csv"), trace_csv(&trace))
+        std::fs::write(out.join("trace.csv"), trace_csv(trace))
             .with_context(|| format!("writing {}", out.display()))?;
-        std::fs::write(out.join("recording.json"), serde_json::to_string(&recording)?)?;
-        plot(&trace, &summary, &out.join("tilt.svg"))?;
+        std::fs::write(out.join("recording.json"), serde_json::to_string(recording)?)?;
+        plot(trace, summary, title, &out.join("tilt.svg"))?;
     }
     if let Some(html) = p.html {
-        crate::replay::write_page(&recording, html)?;
+        crate::replay::write_page(recording, html)?;
     }
     let mut t = crate::report::Table::new(
-        format!("played the dual-arm baseline (seed {})", p.seed),
+        format!("played the {title} (seed {})", p.seed),
         &["tilt max", "grasped", "lifted", "held", "success", "time"],
     );
     t.row(vec![
@@ -129,14 +230,14 @@ fn trace_csv(trace: &[DualArmSample]) -> String {
 
 /// Tilt (deg) and lift (cm) over time, with bars where each finger and the
 /// pusher touch the box.
-fn plot(trace: &[DualArmSample], summary: &DualArmSummary, path: &Path) -> Result<()> {
+fn plot(trace: &[DualArmSample], summary: &DualArmSummary, title: &str, path: &Path) -> Result<()> {
     let t1 = trace.last().map_or(1.0, |s| s.time_s).max(0.1);
     let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut c = ChartBuilder::on(&root)
         .caption(
             format!(
-                "dual-arm baseline: tilt max {:.0} deg, lifted {:.1} cm, success {}",
+                "{title}: tilt max {:.0} deg, lifted {:.1} cm, success {}",
                 summary.tilt_deg_max,
                 100.0 * summary.lifted_m,
                 summary.success

@@ -198,6 +198,25 @@ mod tests {
             assert!(header.contains(&format!("reward_{name}.")), "{name}: {header}");
             assert_eq!(log.lines().count(), 2, "{name}: one epoch row");
             assert!(out.join("checkpoints/latest").exists());
+            // The trained policy plays in its run's env (its `env.select` applied).
+            let played = out.join("played");
+            crate::play_dual_arm::run(&crate::play_dual_arm::DualArmPlay {
+                controller: None,
+                checkpoint: Some(&out),
+                seconds: 1.0,
+                seed: 5,
+                baseline: None,
+                cell: None,
+                out: Some(&played),
+                html: None,
+                output: crate::report::Output { json: true },
+            })
+            .unwrap();
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(played.join("summary.json")).unwrap()).unwrap();
+            assert_eq!(summary["seed"], 5, "{name}");
+            let rows = std::fs::read_to_string(played.join("trace.csv")).unwrap().lines().count();
+            assert!((2..=27).contains(&rows), "{name}: {rows} trace rows");
             std::fs::remove_dir_all(&out).unwrap();
         }
     }

@@ -58,6 +58,7 @@ pub struct DualArmEnv {
     steps: usize,
     max_steps: usize,
     dead: bool,
+    ik_error: f64,
 }
 
 impl std::fmt::Debug for DualArmEnv {
@@ -138,6 +139,7 @@ impl DualArmEnv {
             steps: 0,
             max_steps,
             dead: false,
+            ik_error: 0.0,
             layout,
             obs_space,
             action_space,
@@ -158,6 +160,11 @@ impl DualArmEnv {
 
     pub fn measurement(&self) -> &DualArmMeasurement {
         &self.m
+    }
+
+    /// The larger tool-point error IK left at the last step, m.
+    pub fn ik_error(&self) -> f64 {
+        self.ik_error
     }
 
     /// The action centres (pusher, grasp), world.
@@ -188,7 +195,7 @@ impl DualArmEnv {
     /// One 25 Hz step of the cell towards tool targets.
     fn drive(&mut self, tools: &[ToolTarget; 2]) -> Result<(), SimError> {
         let [pre, grasp] = &*self.models;
-        self.mapper.joint_targets([pre, grasp], &self.cell, tools, &mut self.joint_targets);
+        self.ik_error = self.mapper.joint_targets([pre, grasp], &self.cell, tools, &mut self.joint_targets);
         self.control.step(&mut self.cell, &self.joint_targets)
     }
 
@@ -306,9 +313,13 @@ impl DualArmEnv {
     }
 
     /// Early termination (section 3.2.4): the arms colliding with each
-    /// other or themselves, the box off the table, and for the grasp arm any
-    /// link but the hand and fingers touching the box.
+    /// other or themselves, the box off the table or tipped past
+    /// `topple_deg`, and for the grasp arm any link but the hand and
+    /// fingers touching the box.
     fn terminated(&self) -> bool {
+        if self.m.pitch > self.config.topple_deg.to_radians() {
+            return true;
+        }
         let c = self.cell.arm_collisions();
         let p = self.cell.object_pose().translation;
         let off = p.z < -0.05 || ((p.x as f64 - self.object_start.x).hypot(p.y as f64 - self.object_start.y)) > 0.5;

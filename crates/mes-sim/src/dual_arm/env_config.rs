@@ -42,6 +42,12 @@ pub struct DualArmConfig {
     /// The rise the lift term aims at, m (0.05).
     #[serde(default = "default_lift_target_m")]
     pub lift_target_m: f64,
+    /// The episode ends when the box tips past this pitch, deg (75): the
+    /// one-sided pitch term of section 5.3.2 pays as much for a box knocked
+    /// upright or over as for one held at 45 deg, and a first pregrasp run
+    /// learned exactly that (docs/RESULTS.md). 180 never ends it.
+    #[serde(default = "default_topple_deg")]
+    pub topple_deg: f64,
     /// The scripted pregrasp arm of the grasp task, and the grasp position
     /// `p_d` on the box (`grasp_inset`, `grasp_towards_top`).
     #[serde(default)]
@@ -62,6 +68,10 @@ fn default_pitch_target_deg() -> f64 {
 
 fn default_lift_target_m() -> f64 {
     0.05
+}
+
+fn default_topple_deg() -> f64 {
+    75.0
 }
 
 /// Gaussian noise on what the policy observes (standard deviations; the
@@ -122,6 +132,7 @@ impl DualArmConfig {
             action: ActionRanges::default(),
             pitch_target_deg: default_pitch_target_deg(),
             lift_target_m: default_lift_target_m(),
+            topple_deg: default_topple_deg(),
             baseline: BaselineConfig::default(),
         }
     }
@@ -151,6 +162,7 @@ impl DualArmConfig {
         range("action.rotation_rad", self.action.rotation_rad, 0.001, 1.5)?;
         range("pitch_target_deg", self.pitch_target_deg, 1.0, 89.0)?;
         range("lift_target_m", self.lift_target_m, 0.0, 0.5)?;
+        range("topple_deg", self.topple_deg, self.pitch_target_deg, 180.0)?;
         self.cell.validate()?;
         self.baseline.validate()
     }

@@ -190,3 +190,18 @@ fn the_test_scenes_build_rest_still_and_record() {
         assert!(shapes >= expected + 2, "{object:?}: {shapes} shapes");
     }
 }
+
+#[test]
+fn a_box_tipped_past_topple_deg_ends_the_episode() {
+    // The grasp task's reset tilts the box past 45 deg: with the limit at
+    // 45 the first step ends the episode, with the default (75) it does not.
+    for (topple_deg, ends) in [(45.0, true), (75.0, false)] {
+        let config =
+            DualArmConfig { topple_deg, randomisation_scale: 0.0, ..DualArmConfig::new(DualArmTask::Grasp, root()) };
+        let mut e = DualArmEnv::new(config).unwrap();
+        e.reset(Some(0));
+        let s = e.step(&[0.0; 8]);
+        assert_eq!(s.terminated, ends, "topple_deg {topple_deg}: pitch {:.1} deg", e.measurement().pitch.to_degrees());
+        assert!(!s.info.unstable);
+    }
+}

@@ -25,7 +25,8 @@ pub use control::{ArmControl, arm_joint_configs};
 pub use env::DualArmEnv;
 pub use env_config::{ActionRanges, DualArmConfig, SensorNoise};
 pub use rollout::{
-    DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline,
+    DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline, sample,
+    summarise,
 };
 pub use scene::{CellObject, CellSupport};
 pub use task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};

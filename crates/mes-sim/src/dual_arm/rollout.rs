@@ -89,16 +89,8 @@ pub fn run_baseline(
     let mut controller = BaselineDualArm::new(pregrasp, grasp, config, baseline);
     let mut mapper = ToolMapper::new(pregrasp, grasp);
     let z0 = cell.object_pose().translation.z as f64;
-    let sample = |cell: &Cell, t: f64, phase: Phase, ik_error_m: f64| DualArmSample {
-        time_s: t,
-        phase: phase_name(phase),
-        tilt_deg: cell.object_pitch().to_degrees(),
-        lift_m: cell.object_pose().translation.z as f64 - z0,
-        left_finger_on: cell.touches_object(Side::Grasp, "finger_left"),
-        right_finger_on: cell.touches_object(Side::Grasp, "finger_right"),
-        pusher_on: cell.touches_object(Side::Pregrasp, "ee"),
-        ik_error_m,
-    };
+    let sample =
+        |cell: &Cell, t: f64, phase: Phase, ik_error_m: f64| sample(cell, t, phase_name(phase), ik_error_m, z0);
     let mut trace = vec![sample(&cell, 0.0, controller.phase(), 0.0)];
     observe(&cell, &trace[0]);
     let mut targets = Vec::new();
@@ -118,13 +110,32 @@ pub fn run_baseline(
         observe(&cell, &s);
         trace.push(s);
     }
+    Ok((summarise(&trace, unstable), trace))
+}
+
+/// One sample of the cell at time `t`; `z0` is the box centre's start height, m.
+pub fn sample(cell: &Cell, t: f64, phase: &'static str, ik_error_m: f64, z0: f64) -> DualArmSample {
+    DualArmSample {
+        time_s: t,
+        phase,
+        tilt_deg: cell.object_pitch().to_degrees(),
+        lift_m: cell.object_pose().translation.z as f64 - z0,
+        left_finger_on: cell.touches_object(Side::Grasp, "finger_left"),
+        right_finger_on: cell.touches_object(Side::Grasp, "finger_right"),
+        pusher_on: cell.touches_object(Side::Pregrasp, "ee"),
+        ik_error_m,
+    }
+}
+
+/// How a run of `trace` (the start first) went against the success floors.
+pub fn summarise(trace: &[DualArmSample], unstable: bool) -> DualArmSummary {
     let last = *trace.last().expect("the start");
     let holding = |s: &DualArmSample| s.left_finger_on && s.right_finger_on && s.lift_m >= LIFT_FLOOR_M;
     let held = trace.iter().rev().take_while(|s| holding(s)).count();
     let held_s = if held > 0 { held.saturating_sub(1) as f64 / 25.0 } else { 0.0 };
     let tilt_deg_max = trace.iter().map(|s| s.tilt_deg).fold(0.0, f64::max);
     let grasped = last.left_finger_on && last.right_finger_on;
-    let summary = DualArmSummary {
+    DualArmSummary {
         tilt_deg_max,
         grasped,
         lifted_m: last.lift_m,
@@ -132,6 +143,5 @@ pub fn run_baseline(
         success: !unstable && tilt_deg_max >= TILT_FLOOR_DEG && grasped && held_s >= HOLD_FLOOR_S,
         duration_s: last.time_s,
         unstable,
-    };
-    Ok((summary, trace))
+    }
 }
