@@ -10,6 +10,7 @@
 
 use std::borrow::Cow;
 
+use crate::matmul::Keep;
 use crate::ops::Op;
 use crate::{NnError, Precision, Scalar, Tensor, TensorPool};
 
@@ -112,6 +113,13 @@ impl<'a, T: Scalar> Graph<'a, T> {
         values.into_iter().map(|v| self.constant(v)).collect()
     }
 
+    /// Whether a product reading `v` as its right operand may keep the
+    /// packed form with the tensor: for borrowed leaves (a network's
+    /// weights, which outlive the tape and change once per optimiser step).
+    pub(crate) fn keep(&self, v: Var) -> Keep {
+        keep_of(&self.values, &self.ops, v)
+    }
+
     /// The value of a node.
     pub fn value(&self, v: Var) -> &Tensor<T> {
         &self.values[v.0]
@@ -171,6 +179,7 @@ impl<'a, T: Scalar> Graph<'a, T> {
             let Some(g) = self.grads[i].take() else { continue };
             let mut bp = Backprop {
                 values: &self.values,
+                ops: &self.ops,
                 needs_grad: &self.needs_grad,
                 grads: &mut self.grads,
                 pool: &mut self.pool,
@@ -186,6 +195,7 @@ impl<'a, T: Scalar> Graph<'a, T> {
 /// What an op's backward rule sees: input values and gradient accumulators.
 pub(crate) struct Backprop<'g, 'a, T: Scalar> {
     values: &'g [Cow<'a, Tensor<T>>],
+    ops: &'g [Op<T>],
     needs_grad: &'g [bool],
     grads: &'g mut [Option<Tensor<T>>],
     pool: &'g mut TensorPool<T>,
@@ -195,6 +205,11 @@ pub(crate) struct Backprop<'g, 'a, T: Scalar> {
 impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
     pub(crate) fn value(&self, v: Var) -> &'g Tensor<T> {
         &self.values[v.0]
+    }
+
+    /// [`Graph::keep`] during the sweep.
+    pub(crate) fn keep(&self, v: Var) -> Keep {
+        keep_of(self.values, self.ops, v)
     }
 
     /// The tape's product precision.
@@ -227,6 +242,10 @@ impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
         let pool = &mut *self.pool;
         self.grads[v.0].get_or_insert_with(|| pool.zeros(rows, cols))
     }
+}
+
+fn keep_of<T: Scalar>(values: &[Cow<'_, Tensor<T>>], ops: &[Op<T>], v: Var) -> Keep {
+    if matches!((&values[v.0], &ops[v.0]), (Cow::Borrowed(_), Op::Leaf)) { Keep::B } else { Keep::No }
 }
 
 #[cfg(test)]

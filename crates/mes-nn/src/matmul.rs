@@ -19,6 +19,7 @@ use faer::{Accum, MatMut, MatRef, Par};
 
 use std::any::Any;
 
+pub(crate) use crate::bf16::Keep;
 use crate::bf16::Start;
 use crate::{Precision, Scalar, Tensor};
 
@@ -99,16 +100,18 @@ impl<'a, T: Scalar> Operand<'a, T> {
 }
 
 /// `dst = a * b` or, with `accumulate`, `dst += a * b`, in `precision`
-/// (f64 products are always f64).
+/// (f64 products are always f64); `keep` says whether a bf16 product may
+/// keep `b`'s packed form with it.
 pub(crate) fn matmul<T: Scalar>(
     dst: &mut Tensor<T>,
     a: Operand<'_, T>,
     b: Operand<'_, T>,
     accumulate: bool,
     precision: Precision,
+    keep: Keep,
 ) {
     let start = if accumulate { Start::Dst } else { Start::Zero };
-    if precision == Precision::Bf16 && in_bf16(dst, a, b, start) {
+    if precision == Precision::Bf16 && in_bf16(dst, a, b, start, keep) {
         return;
     }
     let (a, b) = (a.view(), b.view());
@@ -132,11 +135,12 @@ pub(crate) fn linear<T: Scalar>(
     w: Operand<'_, T>,
     bias: &Tensor<T>,
     precision: Precision,
+    keep: Keep,
 ) {
     if precision == Precision::Bf16 {
         let bias32 = (bias as &dyn Any).downcast_ref::<Tensor<f32>>();
         if let Some(bias) = bias32
-            && in_bf16(dst, x, w, Start::Bias(bias.data()))
+            && in_bf16(dst, x, w, Start::Bias(bias.data()), keep)
         {
             return;
         }
@@ -144,12 +148,12 @@ pub(crate) fn linear<T: Scalar>(
     for r in 0..dst.rows() {
         dst.row_mut(r).copy_from_slice(bias.data());
     }
-    matmul(dst, x, w, true, Precision::F32);
+    matmul(dst, x, w, true, Precision::F32, Keep::No);
 }
 
 /// Runs the product in bf16 if `T` is f32, the CPU has bf16 products and
 /// the shape is worth it; says whether it did.
-fn in_bf16<T: Scalar>(dst: &mut Tensor<T>, a: Operand<'_, T>, b: Operand<'_, T>, start: Start<'_>) -> bool {
+fn in_bf16<T: Scalar>(dst: &mut Tensor<T>, a: Operand<'_, T>, b: Operand<'_, T>, start: Start<'_>, keep: Keep) -> bool {
     let path = crate::bf16_path();
     let k = a.view().ncols();
     let (m, n) = dst.shape();
@@ -158,7 +162,7 @@ fn in_bf16<T: Scalar>(dst: &mut Tensor<T>, a: Operand<'_, T>, b: Operand<'_, T>,
         && let (Some(dst), Some(a), Some(b)) =
             ((dst as &mut dyn Any).downcast_mut::<Tensor<f32>>(), a.as_f32(), b.as_f32())
     {
-        crate::bf16::product(dst, a, b, start, path);
+        crate::bf16::product(dst, a, b, start, path, keep);
         return true;
     }
     false

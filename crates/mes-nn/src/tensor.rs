@@ -1,26 +1,31 @@
 //! A 2-D row-major tensor: rows are the batch, columns the features.
 
+use crate::bf16::PackCache;
 use crate::{NnError, Scalar};
 
 /// A dense row-major matrix of `rows x cols` elements.
 ///
-/// Invariant: `data.len() == rows * cols`.
+/// Invariant: `data.len() == rows * cols`, and `packs` holds only packs
+/// of the current elements (every `&mut` access to them invalidates it).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tensor<T = f32> {
     rows: usize,
     cols: usize,
     data: Vec<T>,
+    /// The bf16 tile forms of this tensor as a product's right operand,
+    /// kept while it does not change (a weight between optimiser steps).
+    packs: PackCache,
 }
 
 impl<T: Scalar> Tensor<T> {
     /// A tensor of zeros.
     pub fn zeros(rows: usize, cols: usize) -> Self {
-        Self { rows, cols, data: vec![T::ZERO; rows * cols] }
+        Self { rows, cols, data: vec![T::ZERO; rows * cols], packs: PackCache::default() }
     }
 
     /// A tensor filled with `value`.
     pub fn full(rows: usize, cols: usize, value: T) -> Self {
-        Self { rows, cols, data: vec![value; rows * cols] }
+        Self { rows, cols, data: vec![value; rows * cols], packs: PackCache::default() }
     }
 
     /// Wraps row-major `data`; fails if its length is not `rows * cols`.
@@ -28,7 +33,7 @@ impl<T: Scalar> Tensor<T> {
         if data.len() != rows * cols {
             return Err(NnError::Shape(format!("Tensor::from_vec: {} elements cannot fill {rows}x{cols}", data.len())));
         }
-        Ok(Self { rows, cols, data })
+        Ok(Self { rows, cols, data, packs: PackCache::default() })
     }
 
     /// Builds a tensor element by element from `f(row, col)`.
@@ -39,17 +44,17 @@ impl<T: Scalar> Tensor<T> {
                 data.push(f(r, c));
             }
         }
-        Self { rows, cols, data }
+        Self { rows, cols, data, packs: PackCache::default() }
     }
 
     /// A `1 x n` tensor holding `values`.
     pub fn row_vector(values: &[T]) -> Self {
-        Self { rows: 1, cols: values.len(), data: values.to_vec() }
+        Self { rows: 1, cols: values.len(), data: values.to_vec(), packs: PackCache::default() }
     }
 
     /// A `1 x 1` tensor.
     pub fn scalar(value: T) -> Self {
-        Self { rows: 1, cols: 1, data: vec![value] }
+        Self { rows: 1, cols: 1, data: vec![value], packs: PackCache::default() }
     }
 
     pub fn rows(&self) -> usize {
@@ -77,8 +82,15 @@ impl<T: Scalar> Tensor<T> {
         &self.data
     }
 
+    /// The elements, to change (drops the packs kept of the old ones).
     pub fn data_mut(&mut self) -> &mut [T] {
+        self.packs.invalidate();
         &mut self.data
+    }
+
+    /// The kept bf16 packs of this tensor.
+    pub(crate) fn packs(&self) -> &PackCache {
+        &self.packs
     }
 
     pub fn into_vec(self) -> Vec<T> {
@@ -91,6 +103,7 @@ impl<T: Scalar> Tensor<T> {
     }
 
     pub fn row_mut(&mut self, r: usize) -> &mut [T] {
+        self.packs.invalidate();
         &mut self.data[r * self.cols..(r + 1) * self.cols]
     }
 
@@ -99,6 +112,7 @@ impl<T: Scalar> Tensor<T> {
     }
 
     pub fn set(&mut self, r: usize, c: usize, value: T) {
+        self.packs.invalidate();
         self.data[r * self.cols + c] = value;
     }
 
@@ -113,12 +127,22 @@ impl<T: Scalar> Tensor<T> {
 
     /// Applies `f` to every element.
     pub fn map(&self, f: impl Fn(T) -> T) -> Self {
-        Self { rows: self.rows, cols: self.cols, data: self.data.iter().map(|&x| f(x)).collect() }
+        Self {
+            rows: self.rows,
+            cols: self.cols,
+            data: self.data.iter().map(|&x| f(x)).collect(),
+            packs: PackCache::default(),
+        }
     }
 
     /// Converts the element type (e.g. f32 weights to f64 for gradient checks).
     pub fn cast<U: Scalar>(&self) -> Tensor<U> {
-        Tensor { rows: self.rows, cols: self.cols, data: self.data.iter().map(|x| U::from_f64(x.to_f64())).collect() }
+        Tensor {
+            rows: self.rows,
+            cols: self.cols,
+            data: self.data.iter().map(|x| U::from_f64(x.to_f64())).collect(),
+            packs: PackCache::default(),
+        }
     }
 
     /// True when no element is NaN or infinite.
@@ -168,6 +192,7 @@ impl<T: Scalar> Tensor<T> {
             crate::matmul::Operand::Plain(other),
             false,
             crate::precision(),
+            crate::matmul::Keep::No,
         );
     }
 }

@@ -22,6 +22,7 @@
 //! on the 1-column outputs of the critics.
 
 mod arch;
+mod kept;
 mod pack;
 #[cfg(test)]
 mod tests;
@@ -35,6 +36,7 @@ use serde::{Deserialize, Serialize};
 use crate::Tensor;
 use crate::matmul::Operand;
 use arch::Load;
+pub(crate) use kept::PackCache;
 use pack::{BLOCK, Dims, Side, TILE_DWORDS};
 
 /// The arithmetic of matrix products.
@@ -143,14 +145,28 @@ pub(crate) fn worth_bf16(m: usize, k: usize, n: usize) -> bool {
 }
 
 thread_local! {
-    /// Packed operands, reused between products on this thread.
-    static PACKED: Cell<(Vec<u32>, Vec<u32>)> = const { Cell::new((Vec::new(), Vec::new())) };
+    /// Packed left and right operands, reused between products on this
+    /// thread (right ones only when not kept with their tensor).
+    static PACKED_A: Cell<Vec<u32>> = const { Cell::new(Vec::new()) };
+    static PACKED_B: Cell<Vec<u32>> = const { Cell::new(Vec::new()) };
+}
+
+/// Whether a product may keep its right operand's packed form with the
+/// tensor for later products (see `kept.rs`): yes for a tape's borrowed
+/// leaves (weights, which change once per optimiser step), no for
+/// activations and gradients, which are read once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Keep {
+    No,
+    B,
 }
 
 /// `dst = a b`, `dst += a b` or `dst = bias + a b`, as `start` says, on
-/// `path` (which must be [`Bf16Path::available`]). With [`crate::threads`] above one, a
-/// product of at least [`crate::matmul::SPLIT_MIN_MACS`] multiply-adds and
-/// 64 rows runs as two row halves on the lanes of [`crate::join`]; each
+/// `path` (which must be [`Bf16Path::available`]). B is packed once, or
+/// taken from its tensor's kept packs with [`Keep::B`] (the same bits).
+/// With [`crate::threads`] above one, a product of at least
+/// [`crate::matmul::SPLIT_MIN_MACS`] multiply-adds and 64 rows runs as two
+/// row halves on the lanes of [`crate::join`], which share packed B; each
 /// output element is computed alike either way (tested).
 pub(crate) fn product(
     dst: &mut Tensor<f32>,
@@ -158,6 +174,7 @@ pub(crate) fn product(
     b: Operand<'_, f32>,
     start: Start<'_>,
     path: Bf16Path,
+    keep: Keep,
 ) {
     assert!(path.available(), "bf16 matmul on {path}, which this machine lacks");
     if path == Bf16Path::F32 {
@@ -165,31 +182,13 @@ pub(crate) fn product(
         if let Start::Bias(bias) = start {
             fill_rows(dst.data_mut(), bias);
         }
-        crate::matmul::matmul(dst, a, b, accumulate, crate::Precision::F32);
+        crate::matmul::matmul(dst, a, b, accumulate, crate::Precision::F32, crate::matmul::Keep::No);
         return;
     }
-    let (a, b) = (Side::of(a), Side::of(b));
-    let ((m, k), (kb, n)) = (a.shape(), b.shape());
+    let (sa, sb) = (Side::of(a), Side::of(b));
+    let ((m, k), (kb, n)) = (sa.shape(), sb.shape());
     assert!(dst.shape() == (m, n) && k == kb, "bf16 matmul: ({m}x{k}) * ({kb}x{n}) into {:?}", dst.shape());
-    let split = crate::threads() > 1 && m >= 64 && m * k * n >= crate::matmul::SPLIT_MIN_MACS;
-    product_rows(dst.data_mut(), (a, b), start, path, split);
-    crate::matmul::clear_upper_vector_state();
-}
-
-/// [`product`] into the rows `dst` (`m x n`, row-major), in two halves
-/// (a multiple of 16 rows, so the halves keep whole tiles) with `split`.
-fn product_rows(dst: &mut [f32], (a, b): (Side<'_>, Side<'_>), start: Start<'_>, path: Bf16Path, split: bool) {
-    let ((m, k), (_, n)) = (a.shape(), b.shape());
-    if split {
-        let h = m / 32 * 16;
-        let (top, bottom) = dst.split_at_mut(h * n);
-        let (a_top, a_bottom) = (a.rows(0, h), a.rows(h, m));
-        crate::join(
-            || product_rows(top, (a_top, b), start, path, false),
-            || product_rows(bottom, (a_bottom, b), start, path, false),
-        );
-        return;
-    }
+    let dst = dst.data_mut();
     if m == 0 || n == 0 {
         return;
     }
@@ -201,13 +200,48 @@ fn product_rows(dst: &mut [f32], (a, b): (Side<'_>, Side<'_>), start: Start<'_>,
         }
         return;
     }
+    let split = crate::threads() > 1 && m >= 64 && m * k * n >= crate::matmul::SPLIT_MIN_MACS;
     let dims = Dims::new(m, k, n);
-    let (mut a_buf, mut b_buf) = PACKED.take();
     let packer = pack::Packer::best();
+    let fill = |out: &mut [u32]| pack::pack_b(sb, dims, out, packer);
+    if keep == Keep::B {
+        let (tensor, transposed) = match b {
+            Operand::Plain(t) => (t, false),
+            Operand::Transposed(t) => (t, true),
+        };
+        let kept = tensor.packs().get(transposed, dims.b_len(), fill);
+        product_rows(dst, sa, kept.data(), (start, path), split);
+    } else {
+        let mut b_buf = PACKED_B.take();
+        let pb = pack::aligned(&mut b_buf, dims.b_len());
+        fill(pb);
+        product_rows(dst, sa, pb, (start, path), split);
+        PACKED_B.set(b_buf);
+    }
+    crate::matmul::clear_upper_vector_state();
+}
+
+/// [`product`] into the rows `dst` (`m x n`, row-major) of `a` times the
+/// packed `pb`, in two halves (a multiple of 16 rows, so the halves keep
+/// whole tiles) with `split`. Packed B does not depend on `m`, so both
+/// halves read the same one.
+fn product_rows(dst: &mut [f32], a: Side<'_>, pb: &[u32], (start, path): (Start<'_>, Bf16Path), split: bool) {
+    let (m, k) = a.shape();
+    let n = dst.len() / m;
+    if split {
+        let h = m / 32 * 16;
+        let (top, bottom) = dst.split_at_mut(h * n);
+        let (a_top, a_bottom) = (a.rows(0, h), a.rows(h, m));
+        crate::join(
+            || product_rows(top, a_top, pb, (start, path), false),
+            || product_rows(bottom, a_bottom, pb, (start, path), false),
+        );
+        return;
+    }
+    let dims = Dims::new(m, k, n);
+    let mut a_buf = PACKED_A.take();
     let pa = pack::aligned(&mut a_buf, dims.a_len());
-    pack::pack_a(a, dims, pa, packer);
-    let pb = pack::aligned(&mut b_buf, dims.b_len());
-    pack::pack_b(b, dims, pb, packer);
+    pack::pack_a(a, dims, pa, pack::Packer::best());
     match path {
         Bf16Path::Amx => {
             let tiles = arch::AmxTiles::begin().expect("AMX is available");
@@ -220,7 +254,7 @@ fn product_rows(dst: &mut [f32], (a, b): (Side<'_>, Side<'_>), start: Start<'_>,
         }
         Bf16Path::F32 => unreachable!("f32 runs through faer"),
     }
-    PACKED.set((a_buf, b_buf));
+    PACKED_A.set(a_buf);
 }
 
 /// Every row of `dst` set to `row`.

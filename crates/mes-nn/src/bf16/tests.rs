@@ -76,7 +76,7 @@ fn paths() -> Vec<Bf16Path> {
 
 fn run(path: Bf16Path, a: Operand<'_, f32>, b: Operand<'_, f32>, c0: &Tensor<f32>, accumulate: bool) -> Tensor<f32> {
     let mut c = c0.clone();
-    product(&mut c, a, b, if accumulate { Start::Dst } else { Start::Zero }, path);
+    product(&mut c, a, b, if accumulate { Start::Dst } else { Start::Zero }, path, Keep::No);
     c
 }
 
@@ -213,11 +213,12 @@ fn row_halves_give_the_whole_products_bits() {
         let c0: Tensor<f32> = uniform(m, n, -1.0, 1.0, &mut rng);
         for path in paths().into_iter().filter(|&p| p != Bf16Path::F32) {
             for (x, accumulate) in [(Operand::Plain(&a), false), (Operand::Transposed(&at), true)] {
-                let sides = (Side::of(x), Side::of(Operand::Plain(&b)));
+                let dims = Dims::new(m, k, n);
+                let pb = packed_b(Operand::Plain(&b), dims, pack::Packer::best());
                 let (mut whole, mut halves) = (c0.clone(), c0.clone());
                 let start = if accumulate { Start::Dst } else { Start::Zero };
-                product_rows(whole.data_mut(), sides, start, path, false);
-                product_rows(halves.data_mut(), sides, start, path, true);
+                product_rows(whole.data_mut(), Side::of(x), &pb, (start, path), false);
+                product_rows(halves.data_mut(), Side::of(x), &pb, (start, path), true);
                 assert!(
                     whole.data().iter().zip(halves.data()).all(|(u, v)| u.to_bits() == v.to_bits()),
                     "{path} {m}x{k}x{n}"
@@ -239,7 +240,7 @@ fn a_bias_start_equals_copying_the_bias_first() {
         let copied = Tensor::from_fn(m, n, |_, c| bias.get(0, c));
         for path in paths() {
             let mut read = Tensor::full(m, n, f32::NAN);
-            product(&mut read, Operand::Plain(&x), Operand::Plain(&w), Start::Bias(bias.data()), path);
+            product(&mut read, Operand::Plain(&x), Operand::Plain(&w), Start::Bias(bias.data()), path, Keep::No);
             let first = run(path, Operand::Plain(&x), Operand::Plain(&w), &copied, true);
             assert!(
                 read.data().iter().zip(first.data()).all(|(u, v)| u.to_bits() == v.to_bits()),
@@ -247,6 +248,95 @@ fn a_bias_start_equals_copying_the_bias_first() {
             );
         }
     }
+}
+
+/// `mean((tanh(x w1 + b1) w2)^2)` on a tape in `precision`, run backward:
+/// the loss and the gradients of `[x, w1, b1, w2]` (`x` a parameter when
+/// `x_param`, else a constant with a zero gradient).
+fn two_layer_pass(precision: Precision, [x, w1, b1, w2]: [&Tensor<f32>; 4], x_param: bool) -> (f32, Vec<Tensor<f32>>) {
+    let mut g = crate::Graph::new();
+    g.set_precision(precision);
+    let xv = if x_param { g.param(x) } else { g.constant(x) };
+    let (w1v, b1v, w2v) = (g.param(w1), g.param(b1), g.param(w2));
+    let h = g.linear(xv, w1v, b1v);
+    let h = g.tanh(h);
+    let y = g.matmul(h, w2v);
+    let sq = g.square(y);
+    let loss = g.mean(sq);
+    g.backward(loss).unwrap();
+    (g.value(loss).item(), g.take_grads(&[xv, w1v, b1v, w2v]))
+}
+
+/// Kept packs (`Keep::B`) give the bits of packing per product, for plain
+/// and transposed B, with one and two threads (the row halves share the
+/// pack), and are rebuilt after every change to the tensor: a stale pack
+/// would give the old weights' product.
+#[test]
+fn kept_packs_equal_packing_per_product_and_follow_every_change() {
+    let mut rng = seeded_rng(23);
+    let bits = |t: &Tensor<f32>| t.data().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    for &(m, k, n) in &[(256, 256, 256), (255, 47, 13), (256, 60, 256), (64, 300, 40)] {
+        let a: Tensor<f32> = uniform(m, k, -1.0, 1.0, &mut rng);
+        let mut w: Tensor<f32> = uniform(k, n, -1.0, 1.0, &mut rng);
+        let mut wt: Tensor<f32> = uniform(n, k, -1.0, 1.0, &mut rng);
+        for path in paths().into_iter().filter(|&p| p != Bf16Path::F32) {
+            for threads in [1, 2] {
+                crate::set_threads(threads);
+                for change in 0..3 {
+                    for (b, transposed) in [(&w, false), (&wt, true)] {
+                        let op = if transposed { Operand::Transposed(b) } else { Operand::Plain(b) };
+                        let mut fresh = Tensor::zeros(m, n);
+                        product(&mut fresh, Operand::Plain(&a), op, Start::Zero, path, Keep::No);
+                        assert!(!b.packs().is_valid(transposed), "stale before the first product");
+                        for _ in 0..2 {
+                            let mut kept = Tensor::full(m, n, f32::NAN);
+                            product(&mut kept, Operand::Plain(&a), op, Start::Zero, path, Keep::B);
+                            assert!(b.packs().is_valid(transposed), "packed on first use");
+                            assert_eq!(bits(&kept), bits(&fresh), "{path} {m}x{k}x{n} t{threads} change {change}");
+                        }
+                    }
+                    // Each way of changing a tensor drops its packs.
+                    match change {
+                        0 => w.data_mut()[0] += 0.5,
+                        1 => w.row_mut(k - 1)[n - 1] -= 0.25,
+                        _ => w.set(k / 2, n / 2, 3.0),
+                    }
+                    wt.data_mut().iter_mut().for_each(|v| *v *= 0.5);
+                    assert!(!w.packs().is_valid(false) && !wt.packs().is_valid(true));
+                }
+                // So that the next thread count starts from stale packs again.
+                w.data_mut();
+                wt.data_mut();
+            }
+        }
+    }
+    crate::set_threads(1);
+}
+
+/// On a tape, weights (borrowed leaves) keep their packs across passes;
+/// activations and gradients never do, and a kept pack changes no bit of
+/// the loss or the gradients.
+#[test]
+fn a_tape_keeps_packs_of_its_weights_only() {
+    let mut rng = seeded_rng(24);
+    let x: Tensor<f32> = uniform(64, 48, -1.0, 1.0, &mut rng);
+    let w1: Tensor<f32> = uniform(48, 64, -0.3, 0.3, &mut rng);
+    let b1: Tensor<f32> = uniform(1, 64, -0.1, 0.1, &mut rng);
+    let w2: Tensor<f32> = uniform(64, 32, -0.3, 0.3, &mut rng);
+    let pass = |w1: &Tensor<f32>, w2: &Tensor<f32>| {
+        let (loss, grads) = two_layer_pass(Precision::Bf16, [&x, w1, &b1, w2], false);
+        (loss.to_bits(), grads.iter().flat_map(|t| t.data().iter().map(|v| v.to_bits())).collect::<Vec<_>>())
+    };
+    let first = pass(&w1, &w2);
+    if bf16_path() != Bf16Path::F32 {
+        assert!(w1.packs().is_valid(false) && w2.packs().is_valid(false), "forward packs kept");
+        assert!(w2.packs().is_valid(true), "backward pack of w2 (g w2^T) kept");
+        assert!(!w1.packs().is_valid(true), "no gradient reaches x, so no g w1^T");
+        assert!(!x.packs().is_valid(false) && !x.packs().is_valid(true));
+    }
+    // Again from the kept packs, then from copies (which start without any).
+    assert_eq!(pass(&w1, &w2), first);
+    assert_eq!(pass(&w1.clone(), &w2.clone()), first);
 }
 
 #[test]
@@ -327,18 +417,7 @@ fn a_bf16_tape_matches_the_f32_tape_to_bf16_accuracy() {
     let w1: Tensor<f32> = uniform(60, 70, -0.3, 0.3, &mut rng);
     let b1: Tensor<f32> = uniform(1, 70, -0.1, 0.1, &mut rng);
     let w2: Tensor<f32> = uniform(70, 20, -0.3, 0.3, &mut rng);
-    let pass = |precision| {
-        let mut g = crate::Graph::new();
-        g.set_precision(precision);
-        let (xv, w1v, b1v, w2v) = (g.param(&x), g.param(&w1), g.param(&b1), g.param(&w2));
-        let h = g.linear(xv, w1v, b1v);
-        let h = g.tanh(h);
-        let y = g.matmul(h, w2v);
-        let sq = g.square(y);
-        let loss = g.mean(sq);
-        g.backward(loss).unwrap();
-        (g.value(loss).item(), g.take_grads(&[xv, w1v, b1v, w2v]))
-    };
+    let pass = |precision| two_layer_pass(precision, [&x, &w1, &b1, &w2], true);
     let ((l32, g32), (l16, g16)) = (pass(Precision::F32), pass(Precision::Bf16));
     assert!(((l16 - l32) / l32).abs() < 0.02, "loss {l16} against {l32}");
     for (i, (a, b)) in g16.iter().zip(&g32).enumerate() {
@@ -394,10 +473,12 @@ fn bf16_time_breakdown() {
                 arch::avx512_block(a, b, dims.kbs, c, ld, load)
             }),
         });
-        let whole = best_us(&mut || product(&mut c, Operand::Plain(&a), Operand::Plain(&b), Start::Zero, path));
+        let whole =
+            best_us(&mut || product(&mut c, Operand::Plain(&a), Operand::Plain(&b), Start::Zero, path, Keep::No));
         eprintln!("{path}: kernel {t:.1} us ({:.0} GMAC/s), whole product {whole:.1} us", (m * n * k) as f64 / t / 1e3);
     }
-    let f32 =
-        best_us(&mut || crate::matmul::matmul(&mut c, Operand::Plain(&a), Operand::Plain(&b), false, Precision::F32));
+    let f32 = best_us(&mut || {
+        crate::matmul::matmul(&mut c, Operand::Plain(&a), Operand::Plain(&b), false, Precision::F32, Keep::No)
+    });
     eprintln!("f32 (faer): {f32:.1} us");
 }

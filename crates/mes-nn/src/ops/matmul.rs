@@ -1,7 +1,7 @@
 //! Matrix product `a (m x k) * b (k x n)`.
 
 use crate::graph::{Backprop, Graph, Var};
-use crate::matmul::{Operand, linear, matmul};
+use crate::matmul::{Keep, Operand, linear, matmul};
 use crate::ops::Op;
 use crate::{Scalar, Tensor};
 
@@ -14,7 +14,8 @@ impl<T: Scalar> Graph<'_, T> {
         let (sa, sb) = (self.value(a).shape(), self.value(b).shape());
         assert_eq!(sa.1, sb.0, "matmul: {sa:?} * {sb:?}");
         let mut out = self.alloc(sa.0, sb.1);
-        matmul(&mut out, Operand::Plain(self.value(a)), Operand::Plain(self.value(b)), false, self.precision());
+        let keep = self.keep(b);
+        matmul(&mut out, Operand::Plain(self.value(a)), Operand::Plain(self.value(b)), false, self.precision(), keep);
         self.push(out, Op::MatMul(a, b))
     }
 }
@@ -31,7 +32,7 @@ impl<T: Scalar> Graph<'_, T> {
         assert!(sx.1 == sw.0 && sb == (1, sw.1), "linear: {sx:?} * {sw:?} + {sb:?}");
         let mut out = self.alloc(sx.0, sw.1);
         let (xv, wv) = (Operand::Plain(self.value(x)), Operand::Plain(self.value(w)));
-        linear(&mut out, xv, wv, self.value(b), self.precision());
+        linear(&mut out, xv, wv, self.value(b), self.precision(), self.keep(w));
         self.push(out, Op::Linear(x, w, b))
     }
 }
@@ -53,11 +54,12 @@ pub(super) fn backward_linear<T: Scalar>(x: Var, w: Var, b: Var, g: &Tensor<T>, 
 pub(super) fn backward<T: Scalar>(a: Var, b: Var, g: &Tensor<T>, bp: &mut Backprop<'_, '_, T>) {
     let (av, bv, precision) = (bp.value(a), bp.value(b), bp.precision());
     if bp.wants(a) {
+        let keep = bp.keep(b);
         let (slot, fresh) = bp.slot_or_fresh(a);
-        matmul(slot, Operand::Plain(g), Operand::Transposed(bv), !fresh, precision);
+        matmul(slot, Operand::Plain(g), Operand::Transposed(bv), !fresh, precision, keep);
     }
     if bp.wants(b) {
         let (slot, fresh) = bp.slot_or_fresh(b);
-        matmul(slot, Operand::Transposed(av), Operand::Plain(g), !fresh, precision);
+        matmul(slot, Operand::Transposed(av), Operand::Plain(g), !fresh, precision, Keep::No);
     }
 }

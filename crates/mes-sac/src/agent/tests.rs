@@ -92,6 +92,33 @@ fn bf16_updates_are_deterministic_and_thread_independent() {
     }
 }
 
+/// In bf16 the weights keep their packed tile forms from one product to
+/// the next until an optimiser step or Polyak average changes them
+/// (mes-nn's `bf16/kept.rs`). An agent whose packs are all dropped before
+/// every update (a clone starts without any) gives the same bits: no
+/// product ever read a stale pack.
+#[test]
+fn kept_weight_packs_give_the_bits_of_packing_afresh() {
+    let b = batch(0);
+    for variant in [Variant::ValueNet, Variant::TwinQ] {
+        for threads in [1, 2] {
+            let config = SacConfig { variant, precision: Precision::Bf16, ..SacConfig::default() };
+            let mut rng = seeded_rng(3);
+            let mut kept = Sac::new(config, OBS, ACT, &mut rng).unwrap();
+            kept.threads = threads;
+            mes_nn::set_threads(threads);
+            let (mut fresh, mut fresh_rng) = (kept.clone(), rng.clone());
+            for _ in 0..3 {
+                let stats = kept.update(&b, &mut rng).unwrap();
+                fresh = fresh.clone();
+                assert_eq!(stats, fresh.update(&b, &mut fresh_rng).unwrap(), "{variant:?}, {threads} threads");
+            }
+            mes_nn::set_threads(1);
+            assert!(fingerprint(&kept) == fingerprint(&fresh), "{variant:?}, {threads} threads");
+        }
+    }
+}
+
 /// The two-thread update hands tensors from the critics' tapes to the
 /// actor's; the pools stay bounded all the same (they once grew by four
 /// buffers an update, and memory with them).
