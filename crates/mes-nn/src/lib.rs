@@ -46,6 +46,7 @@ mod augment;
 mod behaviour;
 mod bf16;
 mod error;
+mod fastmath;
 mod fork;
 mod graph;
 mod init;

@@ -45,11 +45,36 @@ pub trait Scalar:
     fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6]) {
         crate::kernels::adam_update(p, g, m, v, c);
     }
+
+    /// `t = tanh(u)` and, with `log_det`, each row's `sum_j log(1 -
+    /// tanh(u_j)^2)` (`Graph::squash`); exact here, f32 overrides it with
+    /// the vectorised approximation of `fastmath.rs`.
+    #[doc(hidden)]
+    fn squash_rows(u: &[Self], t: &mut [Self], cols: usize, log_det: Option<&mut [Self]>) {
+        let ln2 = Self::from_f64(std::f64::consts::LN_2);
+        let two = Self::from_f64(2.0);
+        let log_det_of = |x: Self| {
+            let a = x.abs();
+            two * ((ln2 - a) - (Self::ZERO - two * a).exp().ln_1p())
+        };
+        for (ti, &ui) in t.iter_mut().zip(u) {
+            *ti = ui.tanh();
+        }
+        if let Some(ld) = log_det {
+            for (l, row) in ld.iter_mut().zip(u.chunks(cols.max(1))) {
+                *l = row.iter().fold(Self::ZERO, |s, &x| s + log_det_of(x));
+            }
+        }
+    }
 }
 
 macro_rules! impl_scalar {
     ($t:ty, $name:literal, $adam:path) => {
+        impl_scalar!($t, $name, $adam, {});
+    };
+    ($t:ty, $name:literal, $adam:path, { $($extra:item)* }) => {
         impl Scalar for $t {
+            $($extra)*
             #[inline]
             fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6]) {
                 $adam(p, g, m, v, c);
@@ -105,5 +130,10 @@ macro_rules! impl_scalar {
     };
 }
 
-impl_scalar!(f32, "f32", crate::kernels::adam_update_f32);
+impl_scalar!(f32, "f32", crate::kernels::adam_update_f32, {
+    #[inline]
+    fn squash_rows(u: &[f32], t: &mut [f32], cols: usize, log_det: Option<&mut [f32]>) {
+        crate::fastmath::squash_rows(u, t, cols, log_det);
+    }
+});
 impl_scalar!(f64, "f64", crate::kernels::adam_update);

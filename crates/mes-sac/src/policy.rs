@@ -9,7 +9,7 @@ use std::path::Path;
 
 use mes_nn::{
     Activation, Graph, MelaNet, MelaWorkspace, Mlp, MlpConfig, MlpWorkspace, Module, MoeNet, MoeWorkspace,
-    MultiExpertConfig, Network, Rng, Scalar, Tensor, Var,
+    MultiExpertConfig, Network, Precision, Rng, Scalar, Tensor, Var,
 };
 
 use crate::config::ActorKind;
@@ -141,7 +141,9 @@ pub struct Sample {
 /// Samples `a = tanh(mu + sigma eps)` for given standard-normal `eps` (`B x dim(A)`).
 ///
 /// `log pi(a|s) = sum_j [-eps_j^2 / 2 - log sigma_j - ln(2 pi) / 2] - sum_j log(1 - tanh(u_j)^2)`,
-/// the last term computed stably as `2 (ln 2 - u - softplus(-2u))`.
+/// the last term computed stably as `2 (ln 2 - u - softplus(-2u))`; on a
+/// bf16 tape by the fused [`Graph::squash`] (other bits, same values to f32
+/// accuracy).
 /// Generic over the element type so the losses can be checked in f64.
 pub fn sample<T: Scalar, N: Network<T> + ?Sized>(
     g: &mut Graph<'_, T>,
@@ -167,18 +169,29 @@ pub fn sample<T: Scalar, N: Network<T> + ?Sized>(
     let eps = g.input(eps.clone());
     let noise = g.mul(std, eps);
     let u = g.add(mu, noise);
-    let action = g.tanh(u);
+    // The bf16 update takes the fused squash (one vectorised pass, see
+    // mes-nn's `Graph::squash`); f32 keeps the composed ops, in the same
+    // order as ever, and so its bits.
+    let fused = g.precision() == Precision::Bf16;
+    let (action, log_det) = if fused {
+        let (a, ld) = g.squash(u);
+        (a, Some(ld))
+    } else {
+        (g.tanh(u), None)
+    };
     let sum_log_std = g.sum_rows(log_std);
     let c = g.input(gauss_const);
     let log_prob_u = g.sub(c, sum_log_std);
-    let minus_2u = g.scale(u, T::from_f64(-2.0));
-    let sp = g.softplus(minus_2u);
-    let u_plus_sp = g.add(u, sp);
-    let per_dim = g.scale(u_plus_sp, T::from_f64(-2.0));
-    let per_dim = g.add_scalar(per_dim, T::from_f64(2.0 * std::f64::consts::LN_2));
-    let correction = g.sum_rows(per_dim);
+    let correction = log_det.unwrap_or_else(|| {
+        let minus_2u = g.scale(u, T::from_f64(-2.0));
+        let sp = g.softplus(minus_2u);
+        let u_plus_sp = g.add(u, sp);
+        let per_dim = g.scale(u_plus_sp, T::from_f64(-2.0));
+        let per_dim = g.add_scalar(per_dim, T::from_f64(2.0 * std::f64::consts::LN_2));
+        g.sum_rows(per_dim)
+    });
     let log_prob = g.sub(log_prob_u, correction);
-    let mean_action = g.tanh(mu);
+    let mean_action = if fused { g.squash_tanh(mu) } else { g.tanh(mu) };
     Sample { action, log_prob, mean_action }
 }
 

@@ -144,6 +144,20 @@ fn activations() {
     );
 }
 
+/// Both outputs of the fused squash (f64: the exact formulas), with `u`
+/// large enough that `log(1 - tanh^2)` is far from its small-`u` form.
+#[test]
+fn squash() {
+    check("squash tanh", vec![rand(3, 4, -3.0, 3.0, 31)], &|g, v| g.squash(v[0]).0);
+    check("squash log_det", vec![rand(3, 4, -3.0, 3.0, 32)], &|g, v| g.squash(v[0]).1);
+    check("squash both", vec![rand(3, 4, -3.0, 3.0, 33)], &|g, v| {
+        let (a, ld) = g.squash(v[0]);
+        let s = g.sum_rows(a);
+        g.add(s, ld)
+    });
+    check("squash_tanh", vec![rand(3, 4, -3.0, 3.0, 34)], &|g, v| g.squash_tanh(v[0]));
+}
+
 #[test]
 fn exp_log_square() {
     check("exp", vec![rand(3, 4, -2.0, 2.0, 11)], &|g, v| g.exp(v[0]));

@@ -8,6 +8,7 @@ mod matmul;
 pub(crate) mod mix;
 mod reduce;
 pub(crate) mod softmax;
+mod squash;
 mod unary;
 
 #[cfg(test)]
@@ -32,6 +33,9 @@ pub(crate) enum Op<T> {
     Slice(Var, usize),
     Gather(Var, Vec<usize>),
     Mix(Var, Vec<Var>),
+    Squash(Var),
+    /// `(u, action)`: `action` is the `Squash` node of `u`, read by the backward.
+    SquashLogDet(Var, Var),
 }
 
 impl<T: Scalar> Op<T> {
@@ -52,7 +56,9 @@ impl<T: Scalar> Op<T> {
             | Op::LogSoftmax(a)
             | Op::Reduce(_, a)
             | Op::Slice(a, _)
-            | Op::Gather(a, _) => f(*a),
+            | Op::Gather(a, _)
+            | Op::Squash(a)
+            | Op::SquashLogDet(a, _) => f(*a),
             Op::Concat(xs) => xs.iter().copied().for_each(f),
             Op::Mix(w, xs) => {
                 f(*w);
@@ -78,6 +84,8 @@ impl<T: Scalar> Op<T> {
             Op::Slice(a, start) => columns::backward_slice(*a, *start, g, bp),
             Op::Gather(a, idx) => columns::backward_gather(*a, idx, g, bp),
             Op::Mix(w, xs) => mix::backward(*w, xs, g, bp),
+            Op::Squash(u) => squash::backward_tanh(*u, out, g, bp),
+            Op::SquashLogDet(u, action) => squash::backward_log_det(*u, *action, g, bp),
         }
     }
 }

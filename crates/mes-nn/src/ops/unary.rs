@@ -90,7 +90,14 @@ fn map_into<T: Scalar>(out: &mut [T], x: &[T], f: impl Fn(T) -> T + Sync) {
 /// zeroing it first and adding (`-0` becomes `+0` alike), without the
 /// zeroing pass.
 #[inline]
-fn accumulate_into<T: Scalar>(s: &mut [T], x: &[T], y: &[T], g: &[T], fresh: bool, f: impl Fn(T, T) -> T + Sync) {
+pub(super) fn accumulate_into<T: Scalar>(
+    s: &mut [T],
+    x: &[T],
+    y: &[T],
+    g: &[T],
+    fresh: bool,
+    f: impl Fn(T, T) -> T + Sync,
+) {
     let run = |s: &mut [T], x: &[T], y: &[T], g: &[T]| accumulate_run(s, (x, y, g), fresh, &f);
     match halves(s.len()) {
         Some(h) => {

@@ -1,7 +1,7 @@
 //! The three SAC losses against central finite differences in f64, with
 //! respect to every parameter of small networks.
 
-use mes_nn::{Activation, Graph, Mlp, MlpConfig, Module, Tensor, Var, seeded_rng, uniform};
+use mes_nn::{Activation, Graph, Mlp, MlpConfig, Module, Precision, Tensor, Var, seeded_rng, uniform};
 
 use crate::losses::{PolicyInputs, critic_loss, policy_loss, value_loss};
 
@@ -86,15 +86,24 @@ fn value_loss_gradient() {
 }
 
 /// The actor's gradient through the squashed sample, the log-probability
-/// and both (frozen) critics, with the smoothness and behaviour terms on.
+/// and both (frozen) critics, with the smoothness and behaviour terms on;
+/// on an f32 tape's ops and on a bf16 tape's (the fused squash; f64
+/// products stay f64).
 #[test]
 fn policy_loss_gradient() {
+    for precision in [Precision::F32, Precision::Bf16] {
+        policy_loss_gradient_in(precision);
+    }
+}
+
+fn policy_loss_gradient_in(precision: Precision) {
     let (obs, eps, qpos) = (data(B, OBS, 9), data(B, ACT, 10), data(B, ACT, 11));
     let stored = data(B, ACT, 18);
     let (q1, q2) = (net(OBS + ACT, 1, 12), net(OBS + ACT, 1, 13));
     let mut nets = [net(OBS, 2 * ACT, 14)];
-    check("policy", &mut nets, &|n, grads| {
+    check(&format!("policy ({precision})"), &mut nets, &|n, grads| {
         let mut g = Graph::new();
+        g.set_precision(precision);
         let pa = g.params(n[0].params());
         let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
         let (o, q, a) = (g.constant(&obs), g.constant(&qpos), g.constant(&stored));
@@ -119,12 +128,20 @@ fn policy_loss_gradient() {
 }
 
 /// The log-probability of the squashed Gaussian equals the change of
-/// variables written out: N(u; mu, sigma) / prod(1 - tanh(u)^2).
+/// variables written out: N(u; mu, sigma) / prod(1 - tanh(u)^2), with the
+/// composed ops and with the fused squash of a bf16 tape.
 #[test]
 fn log_prob_matches_the_change_of_variables() {
+    for precision in [Precision::F32, Precision::Bf16] {
+        log_prob_matches_in(precision);
+    }
+}
+
+fn log_prob_matches_in(precision: Precision) {
     let actor = net(OBS, 2 * ACT, 15);
     let (obs, eps) = (data(B, OBS, 16), data(B, ACT, 17));
     let mut g = Graph::new();
+    g.set_precision(precision);
     let p = g.constants(actor.params());
     let o = g.constant(&obs);
     let s = crate::policy::sample(&mut g, &actor, &p, o, &eps, (-20.0, 2.0));
@@ -139,7 +156,7 @@ fn log_prob_matches_the_change_of_variables() {
             assert!((g.value(s.action).get(r, j) - u.tanh()).abs() < 1e-12);
         }
         let got = g.value(s.log_prob).get(r, 0);
-        assert!((got - expected).abs() < 1e-9, "row {r}: {got} vs {expected}");
+        assert!((got - expected).abs() < 1e-9, "{precision} row {r}: {got} vs {expected}");
     }
 }
 
