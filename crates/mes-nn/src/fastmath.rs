@@ -57,31 +57,48 @@ pub(crate) fn squash(u: f32) -> (f32, f32) {
 }
 
 /// `t = tanh(u)` element-wise and, with `log_det`, each row's
-/// `sum_j log(1 - tanh(u_j)^2)` (rows of `cols` values).
+/// `sum_j log(1 - tanh(u_j)^2)` (rows of `cols` values). The values are
+/// computed in flat runs of whole rows (at most [`RUN`] values, which
+/// vectorise), the row sums after each run, left to right.
 #[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
 pub(crate) fn squash_rows(u: &[f32], t: &mut [f32], cols: usize, log_det: Option<&mut [f32]>) {
     let n = t.len();
     let u = &u[..n];
-    match log_det {
-        None => {
-            for (ti, &ui) in t.iter_mut().zip(u) {
-                *ti = squash(ui).0;
-            }
+    let Some(ld) = log_det else {
+        for (ti, &ui) in t.iter_mut().zip(u) {
+            *ti = squash(ui).0;
         }
-        Some(ld) => {
-            let cols = cols.max(1);
-            for ((tr, ur), l) in t.chunks_mut(cols).zip(u.chunks(cols)).zip(ld.iter_mut()) {
-                let mut sum = 0.0;
-                for (ti, &ui) in tr.iter_mut().zip(ur) {
-                    let (th, d) = squash(ui);
+        return;
+    };
+    let cols = cols.max(1);
+    let rows_per_run = (RUN / cols).max(1);
+    let mut d = [0.0f32; RUN];
+    for ((tr, ur), lr) in
+        t.chunks_mut(rows_per_run * cols).zip(u.chunks(rows_per_run * cols)).zip(ld.chunks_mut(rows_per_run))
+    {
+        if tr.len() > RUN {
+            // One row wider than a run: element by element.
+            for ((trow, urow), l) in tr.chunks_mut(cols).zip(ur.chunks(cols)).zip(lr.iter_mut()) {
+                *l = trow.iter_mut().zip(urow).fold(0.0, |sum, (ti, &ui)| {
+                    let (th, dl) = squash(ui);
                     *ti = th;
-                    sum += d;
-                }
-                *l = sum;
+                    sum + dl
+                });
             }
+            continue;
+        }
+        let d = &mut d[..tr.len()];
+        for ((ti, di), &ui) in tr.iter_mut().zip(d.iter_mut()).zip(ur) {
+            (*ti, *di) = squash(ui);
+        }
+        for (l, drow) in lr.iter_mut().zip(d.chunks(cols)) {
+            *l = drow.iter().fold(0.0, |sum, &x| sum + x);
         }
     }
 }
+
+/// Values per flat run of [`squash_rows`] (a 1 KiB stack buffer).
+const RUN: usize = 256;
 
 #[cfg(test)]
 mod tests {
@@ -116,17 +133,20 @@ mod tests {
 
     #[test]
     fn squash_rows_sums_each_row() {
-        let u: Vec<f32> = (0..35).map(|i| (i as f32 * 0.37).sin() * 3.0).collect();
-        let mut t = vec![0.0; 35];
-        let mut ld = vec![0.0; 5];
-        squash_rows(&u, &mut t, 7, Some(&mut ld));
-        for r in 0..5 {
-            let want: f32 = (0..7).map(|c| squash(u[r * 7 + c]).1).sum();
-            assert_eq!(ld[r], want);
-            assert!((0..7).all(|c| t[r * 7 + c] == squash(u[r * 7 + c]).0));
+        // Rows that fill runs unevenly, one row per run, and rows wider than a run.
+        for (rows, cols) in [(5, 7), (300, 12), (40, 256), (3, 300)] {
+            let u: Vec<f32> = (0..rows * cols).map(|i| (i as f32 * 0.37).sin() * 3.0).collect();
+            let mut t = vec![0.0; rows * cols];
+            let mut ld = vec![0.0; rows];
+            squash_rows(&u, &mut t, cols, Some(&mut ld));
+            for r in 0..rows {
+                let want = (0..cols).fold(0.0f32, |s, c| s + squash(u[r * cols + c]).1);
+                assert_eq!(ld[r], want, "{rows}x{cols} row {r}");
+                assert!((0..cols).all(|c| t[r * cols + c] == squash(u[r * cols + c]).0));
+            }
+            let mut t2 = vec![0.0; rows * cols];
+            squash_rows(&u, &mut t2, cols, None);
+            assert_eq!(t, t2);
         }
-        let mut t2 = vec![0.0; 35];
-        squash_rows(&u, &mut t2, 7, None);
-        assert_eq!(t, t2);
     }
 }
