@@ -98,6 +98,15 @@ impl<T: Scalar> Adam<T> {
 
     /// One update. Returns the global gradient norm before clipping. A
     /// non-finite gradient is an error and leaves the parameters untouched.
+    ///
+    /// In a [`crate::Precision::Bf16`] scope (the bf16 SAC update), moments
+    /// below f32's smallest normal number are flushed to zero, as the
+    /// products' hardware flushes subnormals: a parameter whose gradient
+    /// stays 0 (a dead ReLU unit's) decays its first moment by `beta1` a
+    /// step into subnormals within about 800 steps, and every operation on
+    /// one then takes a microcode assist (a bf16 update measured 1.45x
+    /// slower after 1500 updates on one batch). f32 keeps gradual underflow
+    /// and its bits.
     pub fn step(&mut self, params: Vec<&mut Tensor<T>>, grads: &[Tensor<T>]) -> Result<f64, NnError> {
         if params.len() != grads.len() || params.len() != self.state.m.len() {
             return Err(NnError::Shape(format!(
@@ -134,6 +143,7 @@ impl<T: Scalar> Adam<T> {
         let (b1, b2, eps, clip) = (T::from_f64(c.beta1), T::from_f64(c.beta2), T::from_f64(c.eps), T::from_f64(clip));
         let c = [clip, b1, b2, step_size, bias2_sqrt, eps];
         let parallel = crate::threads() > 1;
+        let flush = crate::precision() == crate::Precision::Bf16;
         for (i, p) in params.into_iter().enumerate() {
             let (p, g) = (p.data_mut(), grads[i].data());
             let (m, v) = (self.state.m[i].data_mut(), self.state.v[i].data_mut());
@@ -142,9 +152,9 @@ impl<T: Scalar> Adam<T> {
                 let h = p.len() / 32 * 16;
                 let ((p0, p1), (g0, g1)) = (p.split_at_mut(h), g.split_at(h));
                 let ((m0, m1), (v0, v1)) = (m.split_at_mut(h), v.split_at_mut(h));
-                crate::join(|| T::adam_update(p0, g0, m0, v0, c), || T::adam_update(p1, g1, m1, v1, c));
+                crate::join(|| T::adam_update(p0, g0, m0, v0, c, flush), || T::adam_update(p1, g1, m1, v1, c, flush));
             } else {
-                T::adam_update(p, g, m, v, c);
+                T::adam_update(p, g, m, v, c, flush);
             }
         }
         Ok(norm)
@@ -173,6 +183,38 @@ mod tests {
             assert!((p.item() - expected).abs() < 1e-12, "step {t}: {} vs {expected}", p.item());
         }
         assert_eq!(adam.state().step, 3);
+    }
+
+    /// A parameter whose gradient stays 0: in a bf16 scope its first moment
+    /// becomes exactly 0 once below f32's smallest normal; in f32 it
+    /// underflows gradually into subnormals. The rest is the same.
+    #[test]
+    fn a_bf16_scope_flushes_tiny_moments_and_f32_keeps_them() {
+        let run = |precision| {
+            crate::with_precision(precision, || {
+                let mut p = Tensor::<f32>::scalar(1.0);
+                let mut adam = Adam::new(AdamConfig::default(), &[&p]).unwrap();
+                adam.step(vec![&mut p], &[Tensor::scalar(1.0)]).unwrap();
+                let mut trail = Vec::new();
+                for _ in 0..900 {
+                    adam.step(vec![&mut p], &[Tensor::scalar(0.0)]).unwrap();
+                    trail.push(adam.state().m[0].item());
+                }
+                (trail, adam.state().v[0].item(), p.item())
+            })
+        };
+        let ((m32, v32, p32), (m16, v16, p16)) = (run(crate::Precision::F32), run(crate::Precision::Bf16));
+        // 0.1 * 0.9^900 is about 7e-43: subnormal in f32.
+        let last = *m32.last().unwrap();
+        assert!(last > 0.0 && last < f32::MIN_POSITIVE, "f32 moment {last:e}");
+        assert_eq!(*m16.last().unwrap(), 0.0);
+        // The same until the f32 moment leaves the normal range.
+        for (a, b) in m32.iter().zip(&m16) {
+            assert!(if a.abs() >= f32::MIN_POSITIVE { a == b } else { *b == 0.0 }, "{a:e} vs {b:e}");
+        }
+        assert_eq!(v32, v16);
+        // The flushed moment's remaining steps are below one ulp of p.
+        assert_eq!(p32, p16);
     }
 
     #[test]

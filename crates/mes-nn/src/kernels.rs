@@ -70,25 +70,43 @@ pub(crate) fn axpy(y: &mut [f32], x: &[f32], scale: f32) {
 
 /// The element-wise Adam update with constants `[clip, beta1, beta2,
 /// step size, sqrt(1 - beta2^t), eps]`. Slices are re-cut to one length up
-/// front so the loop has no bounds checks and vectorises.
+/// front so the loop has no bounds checks and vectorises. With `flush`,
+/// moments below f32's smallest normal number become zero (see
+/// [`crate::Adam::step`]); without, the IEEE operations alone.
 #[inline(always)]
-pub(crate) fn adam_update<T: crate::Scalar>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], c: [T; 6]) {
+pub(crate) fn adam_update<T: crate::Scalar>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], c: [T; 6], flush: bool) {
+    if flush {
+        adam_loop::<T, true>(p, g, m, v, c);
+    } else {
+        adam_loop::<T, false>(p, g, m, v, c);
+    }
+}
+
+#[inline(always)]
+fn adam_loop<T: crate::Scalar, const FLUSH: bool>(p: &mut [T], g: &[T], m: &mut [T], v: &mut [T], c: [T; 6]) {
     let [clip, b1, b2, step, bias2_sqrt, eps] = c;
     let n = p.len();
     let (g, m, v) = (&g[..n], &mut m[..n], &mut v[..n]);
     let (c1, c2) = (T::ONE - b1, T::ONE - b2);
+    let tiny = T::from_f64(f64::from(f32::MIN_POSITIVE));
     for j in 0..n {
         let gj = g[j] * clip;
-        m[j] = b1 * m[j] + c1 * gj;
-        v[j] = b2 * v[j] + c2 * gj * gj;
-        p[j] -= step * m[j] / (v[j].sqrt() / bias2_sqrt + eps);
+        let mut mj = b1 * m[j] + c1 * gj;
+        let mut vj = b2 * v[j] + c2 * gj * gj;
+        if FLUSH {
+            mj = if mj.abs() < tiny { T::ZERO } else { mj };
+            vj = if vj < tiny { T::ZERO } else { vj };
+        }
+        m[j] = mj;
+        v[j] = vj;
+        p[j] -= step * mj / (vj.sqrt() / bias2_sqrt + eps);
     }
 }
 
 /// [`adam_update`] for f32, compiled for AVX-512 and AVX2 too.
 #[multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
-pub(crate) fn adam_update_f32(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: [f32; 6]) {
-    adam_update(p, g, m, v, c);
+pub(crate) fn adam_update_f32(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], c: [f32; 6], flush: bool) {
+    adam_update(p, g, m, v, c, flush);
 }
 
 #[cfg(test)]

@@ -39,11 +39,12 @@ pub trait Scalar:
     fn max(self, other: Self) -> Self;
     fn min(self, other: Self) -> Self;
 
-    /// The element-wise Adam update (`crate::Adam`); f32 overrides it with
-    /// a kernel compiled for the CPU's widest vectors.
+    /// The element-wise Adam update (`crate::Adam`), with `flush` of tiny
+    /// moments; f32 overrides it with a kernel compiled for the CPU's
+    /// widest vectors.
     #[doc(hidden)]
-    fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6]) {
-        crate::kernels::adam_update(p, g, m, v, c);
+    fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6], flush: bool) {
+        crate::kernels::adam_update(p, g, m, v, c, flush);
     }
 
     /// `t = tanh(u)` and, with `log_det`, each row's `sum_j log(1 -
@@ -76,8 +77,8 @@ macro_rules! impl_scalar {
         impl Scalar for $t {
             $($extra)*
             #[inline]
-            fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6]) {
-                $adam(p, g, m, v, c);
+            fn adam_update(p: &mut [Self], g: &[Self], m: &mut [Self], v: &mut [Self], c: [Self; 6], flush: bool) {
+                $adam(p, g, m, v, c, flush);
             }
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
