@@ -222,6 +222,16 @@ impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
         self.needs_grad[v.0]
     }
 
+    /// A tensor of stale values from the tape's pool, for a rule's
+    /// intermediate result (give it back with [`Backprop::recycle`]).
+    pub(crate) fn scratch(&mut self, rows: usize, cols: usize) -> Tensor<T> {
+        self.pool.overwritten(rows, cols)
+    }
+
+    pub(crate) fn recycle(&mut self, t: Tensor<T>) {
+        self.pool.recycle(t);
+    }
+
     /// The gradient accumulator of `v` and whether it is new. A new one holds
     /// stale values: the caller must overwrite all of it (a product with
     /// `accumulate = !new`), which saves zeroing large gradients.

@@ -128,27 +128,35 @@ pub(crate) fn matmul<T: Scalar>(
     run(MatMut::from_row_major_slice_mut(dst.data_mut(), m, n), a, b, accumulate, plan);
 }
 
-/// `dst = bias + x * w`, the `1 x n` row `bias` in every row, in `precision`.
+/// `dst = bias + x * w`, the `1 x n` row `bias` in every row, in
+/// `precision`; with `relu`, `dst = relu(bias + x * w)` (in bf16 applied
+/// to each output block in the product's epilogue).
 pub(crate) fn linear<T: Scalar>(
     dst: &mut Tensor<T>,
-    x: Operand<'_, T>,
-    w: Operand<'_, T>,
+    (x, w): (Operand<'_, T>, Operand<'_, T>),
     bias: &Tensor<T>,
     precision: Precision,
     keep: Keep,
+    relu: bool,
 ) {
     if precision == Precision::Bf16 {
         let bias32 = (bias as &dyn Any).downcast_ref::<Tensor<f32>>();
-        if let Some(bias) = bias32
-            && in_bf16(dst, x, w, Start::Bias(bias.data()), keep)
-        {
-            return;
+        if let Some(bias) = bias32 {
+            let start = if relu { Start::BiasRelu(bias.data()) } else { Start::Bias(bias.data()) };
+            if in_bf16(dst, x, w, start, keep) {
+                return;
+            }
         }
     }
     for r in 0..dst.rows() {
         dst.row_mut(r).copy_from_slice(bias.data());
     }
     matmul(dst, x, w, true, Precision::F32, Keep::No);
+    if relu {
+        for v in dst.data_mut() {
+            *v = if *v > T::ZERO { *v } else { T::ZERO };
+        }
+    }
 }
 
 /// Runs the product in bf16 if `T` is f32, the CPU has bf16 products and

@@ -166,9 +166,18 @@ impl<T: Scalar> Network<T> for Mlp<T> {
     fn forward(&self, g: &mut Graph<'_, T>, params: &[Var], x: Var) -> Var {
         assert_eq!(params.len(), 2 * self.layers.len(), "Mlp::forward: wrong number of param vars");
         let mut h = x;
+        // In bf16 a ReLU layer is one fused op (the same bits, one pass
+        // fewer); f32 keeps its tape as it was.
+        let fuse = g.precision() == crate::Precision::Bf16;
         for l in 0..self.layers.len() {
-            let z = Linear::forward(g, params[2 * l], params[2 * l + 1], h);
-            h = self.activation(l).apply_graph(g, z);
+            let (w, b) = (params[2 * l], params[2 * l + 1]);
+            h = match self.activation(l) {
+                Activation::Relu if fuse => g.linear_relu(h, w, b),
+                act => {
+                    let z = Linear::forward(g, w, b, h);
+                    act.apply_graph(g, z)
+                }
+            };
         }
         h
     }

@@ -179,10 +179,13 @@ pub(crate) fn product(
     assert!(path.available(), "bf16 matmul on {path}, which this machine lacks");
     if path == Bf16Path::F32 {
         let accumulate = !matches!(start, Start::Zero);
-        if let Start::Bias(bias) = start {
+        if let Start::Bias(bias) | Start::BiasRelu(bias) = start {
             fill_rows(dst.data_mut(), bias);
         }
         crate::matmul::matmul(dst, a, b, accumulate, crate::Precision::F32, crate::matmul::Keep::No);
+        if matches!(start, Start::BiasRelu(_)) {
+            relu_in_place(dst.data_mut());
+        }
         return;
     }
     let (sa, sb) = (Side::of(a), Side::of(b));
@@ -197,6 +200,10 @@ pub(crate) fn product(
             Start::Zero => dst.fill(0.0),
             Start::Dst => {}
             Start::Bias(bias) => fill_rows(dst, bias),
+            Start::BiasRelu(bias) => {
+                fill_rows(dst, bias);
+                relu_in_place(dst);
+            }
         }
         return;
     }
@@ -274,6 +281,17 @@ pub(crate) enum Start<'a> {
     /// `dst = bias + a b` with the `1 x n` row `bias` in every row (read
     /// by the kernel directly: no pass that copies it into `dst` first).
     Bias(&'a [f32]),
+    /// `dst = relu(bias + a b)`: as `Bias`, with the ReLU applied to each
+    /// output block while it is in L1 (no pass of its own).
+    BiasRelu(&'a [f32]),
+}
+
+/// ReLU as the tape's op computes it (`v > 0 ? v : 0`, so NaN gives 0).
+#[inline(always)]
+pub(crate) fn relu_in_place(x: &mut [f32]) {
+    for v in x {
+        *v = if *v > 0.0 { *v } else { 0.0 };
+    }
 }
 
 /// Runs `kernel(a_block, b_block, c, ldc, load)` over the 32 x 32 blocks
@@ -304,14 +322,20 @@ fn for_blocks(
             let load = match start {
                 Start::Zero => Load::Zero,
                 Start::Dst => Load::Out,
-                Start::Bias(bias) => {
+                Start::Bias(bias) | Start::BiasRelu(bias) => {
                     bias_block = [0.0; BLOCK];
                     bias_block[..cols].copy_from_slice(&bias[c0..c0 + cols]);
                     Load::Rows(&bias_block)
                 }
             };
+            let relu = matches!(start, Start::BiasRelu(_));
             if rows == BLOCK && cols == BLOCK {
                 kernel(a, b, &mut dst[r0 * n + c0..], n, load);
+                if relu {
+                    for r in 0..BLOCK {
+                        relu_in_place(&mut dst[(r0 + r) * n + c0..][..BLOCK]);
+                    }
+                }
                 continue;
             }
             scratch.fill(0.0);
@@ -321,6 +345,9 @@ fn for_blocks(
                 }
             }
             kernel(a, b, scratch, BLOCK, load);
+            if relu {
+                relu_in_place(scratch);
+            }
             for r in 0..rows {
                 dst[(r0 + r) * n + c0..][..cols].copy_from_slice(&scratch[r * BLOCK..r * BLOCK + cols]);
             }

@@ -339,6 +339,43 @@ fn a_tape_keeps_packs_of_its_weights_only() {
     assert_eq!(pass(&w1.clone(), &w2.clone()), first);
 }
 
+/// `linear_relu` (the ReLU in the product's epilogue) gives the bits of
+/// `linear` then `relu`, values and gradients, on bf16 blocks, edge
+/// blocks and the thin products that stay f32.
+#[test]
+fn a_fused_linear_relu_equals_linear_then_relu_bit_for_bit() {
+    let mut rng = seeded_rng(25);
+    for &(m, k, n) in &[(256, 256, 256), (255, 47, 40), (64, 60, 13)] {
+        let x: Tensor<f32> = uniform(m, k, -1.0, 1.0, &mut rng);
+        let w: Tensor<f32> = uniform(k, n, -0.3, 0.3, &mut rng);
+        let b: Tensor<f32> = uniform(1, n, -0.1, 0.1, &mut rng);
+        let w2: Tensor<f32> = uniform(n, 7, -0.3, 0.3, &mut rng);
+        let pass = |fused: bool| {
+            let mut g = crate::Graph::new();
+            g.set_precision(Precision::Bf16);
+            let (xv, wv, bv, w2v) = (g.param(&x), g.param(&w), g.param(&b), g.param(&w2));
+            let h = if fused {
+                g.linear_relu(xv, wv, bv)
+            } else {
+                let z = g.linear(xv, wv, bv);
+                g.relu(z)
+            };
+            let y = g.matmul(h, w2v);
+            let sq = g.square(y);
+            let loss = g.mean(sq);
+            g.backward(loss).unwrap();
+            let mut out: Vec<u32> = g.value(h).data().iter().map(|v| v.to_bits()).collect();
+            for t in g.take_grads(&[xv, wv, bv, w2v]) {
+                out.extend(t.data().iter().map(|v| v.to_bits()));
+            }
+            out
+        };
+        let fused = pass(true);
+        assert!(fused == pass(false), "{m}x{k}x{n}");
+        assert!(fused[..m * n].contains(&0) && fused[..m * n].iter().any(|&v| v != 0));
+    }
+}
+
 #[test]
 fn rounding_is_to_nearest_even() {
     assert_eq!(pack::to_bf16(1.0), 0x3f80);

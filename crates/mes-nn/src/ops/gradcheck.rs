@@ -114,6 +114,14 @@ fn linear() {
 }
 
 #[test]
+fn linear_relu() {
+    let x = away_from_zero(4, 3, 35);
+    check("linear_relu", vec![x, rand(3, 5, -1.0, 1.0, 36), rand(1, 5, -0.2, 0.2, 37)], &|g, v| {
+        g.linear_relu(v[0], v[1], v[2])
+    });
+}
+
+#[test]
 fn add_sub_mul_same_shape_and_broadcast() {
     let shapes = [((3, 4), (3, 4)), ((3, 4), (1, 4)), ((3, 4), (3, 1)), ((3, 1), (1, 1)), ((1, 4), (3, 4))];
     for (k, (sa, sb)) in shapes.into_iter().enumerate() {

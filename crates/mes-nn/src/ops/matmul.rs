@@ -28,13 +28,44 @@ impl<T: Scalar> Graph<'_, T> {
     /// # Panics
     /// If the shapes do not fit.
     pub fn linear(&mut self, x: Var, w: Var, b: Var) -> Var {
+        self.linear_op(x, w, b, false)
+    }
+
+    /// `relu(x W + b)` as one op: the same values and gradients, bit for
+    /// bit, as [`Graph::linear`] then [`Graph::relu`], without the ReLU's
+    /// own pass over the output in bf16 (the product applies it to each
+    /// output block while the block is in L1) and with one node fewer.
+    ///
+    /// # Panics
+    /// If the shapes do not fit.
+    pub fn linear_relu(&mut self, x: Var, w: Var, b: Var) -> Var {
+        self.linear_op(x, w, b, true)
+    }
+
+    fn linear_op(&mut self, x: Var, w: Var, b: Var, relu: bool) -> Var {
         let (sx, sw, sb) = (self.value(x).shape(), self.value(w).shape(), self.value(b).shape());
         assert!(sx.1 == sw.0 && sb == (1, sw.1), "linear: {sx:?} * {sw:?} + {sb:?}");
         let mut out = self.alloc(sx.0, sw.1);
         let (xv, wv) = (Operand::Plain(self.value(x)), Operand::Plain(self.value(w)));
-        linear(&mut out, xv, wv, self.value(b), self.precision(), self.keep(w));
-        self.push(out, Op::Linear(x, w, b))
+        linear(&mut out, (xv, wv), self.value(b), self.precision(), self.keep(w), relu);
+        self.push(out, if relu { Op::LinearRelu(x, w, b) } else { Op::Linear(x, w, b) })
     }
+}
+
+/// The gradient at `relu(z)`'s input: `0 + g * (y > 0)`, the bits of the
+/// ReLU op's backward into a fresh slot; then [`backward_linear`].
+pub(super) fn backward_linear_relu<T: Scalar>(
+    (x, w, b): (Var, Var, Var),
+    out: &Tensor<T>,
+    g: &Tensor<T>,
+    bp: &mut Backprop<'_, '_, T>,
+) {
+    let mut dz = bp.scratch(g.rows(), g.cols());
+    for ((d, &gi), &y) in dz.data_mut().iter_mut().zip(g.data()).zip(out.data()) {
+        *d = T::ZERO + gi * if y > T::ZERO { T::ONE } else { T::ZERO };
+    }
+    backward_linear(x, w, b, &dz, bp);
+    bp.recycle(dz);
 }
 
 /// `dx += g W^T`, `dW += x^T g`, `db += sum over rows of g`.

@@ -23,6 +23,7 @@ pub(crate) enum Op<T> {
     Leaf,
     MatMul(Var, Var),
     Linear(Var, Var, Var),
+    LinearRelu(Var, Var, Var),
     Binary(binary::BinaryKind, Var, Var),
     Min(Var, Var),
     Unary(unary::UnaryKind<T>, Var),
@@ -46,7 +47,7 @@ impl<T: Scalar> Op<T> {
                 f(*a);
                 f(*b);
             }
-            Op::Linear(x, w, b) => {
+            Op::Linear(x, w, b) | Op::LinearRelu(x, w, b) => {
                 f(*x);
                 f(*w);
                 f(*b);
@@ -74,6 +75,7 @@ impl<T: Scalar> Op<T> {
             Op::Leaf => {}
             Op::MatMul(a, b) => matmul::backward(*a, *b, g, bp),
             Op::Linear(x, w, b) => matmul::backward_linear(*x, *w, *b, g, bp),
+            Op::LinearRelu(x, w, b) => matmul::backward_linear_relu((*x, *w, *b), out, g, bp),
             Op::Binary(kind, a, b) => binary::backward(*kind, *a, *b, g, bp),
             Op::Min(a, b) => binary::backward_min(*a, *b, g, bp),
             Op::Unary(kind, a) => unary::backward(kind, *a, out, g, bp),
