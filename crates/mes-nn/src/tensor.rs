@@ -160,17 +160,7 @@ impl<T: Scalar> Tensor<T> {
 
     /// Sum of squares of all elements, accumulated in f64.
     pub fn sum_squares(&self) -> f64 {
-        // Eight running sums, so the loop is not one long dependency chain
-        // of f64 additions (4 cycles each) and vectorises.
-        let mut acc = [0.0f64; 8];
-        let chunks = self.data.chunks_exact(8);
-        let tail: f64 = chunks.remainder().iter().map(|x| x.to_f64() * x.to_f64()).sum();
-        for c in chunks {
-            for (a, x) in acc.iter_mut().zip(c) {
-                *a += x.to_f64() * x.to_f64();
-            }
-        }
-        acc.iter().sum::<f64>() + tail
+        sum_squares_of(&self.data)
     }
 
     /// `self * other` (matrix product), allocating the result, in this
@@ -194,5 +184,45 @@ impl<T: Scalar> Tensor<T> {
             crate::precision(),
             crate::matmul::Keep::No,
         );
+    }
+}
+
+/// [`Tensor::sum_squares`]: eight running sums, so the loop is not one
+/// long dependency chain of f64 additions (4 cycles each) and vectorises;
+/// compiled for AVX-512 and AVX2 too (the same operations in the same
+/// order at any width, so the same bits; it is the gradient norm of every
+/// Adam step).
+#[multiversion::multiversion(targets("x86_64+avx512f+avx512vl+fma", "x86_64+avx2+fma"))]
+fn sum_squares_of<T: Scalar>(data: &[T]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let chunks = data.chunks_exact(8);
+    let tail: f64 = chunks.remainder().iter().map(|x| x.to_f64() * x.to_f64()).sum();
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x.to_f64() * x.to_f64();
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The vectorised clones sum in the order written out here, bit for bit
+    /// (lengths around the 8-wide chunks and the tail).
+    #[test]
+    fn sum_squares_keeps_the_order_of_its_eight_sums() {
+        for len in [0, 1, 7, 8, 9, 63, 1000, 65_541] {
+            let t = Tensor::from_fn(1, len, |_, c| ((c as f32) * 0.731).sin() * (1.0 + c as f32 * 1e-3));
+            let mut acc = [0.0f64; 8];
+            let whole = len / 8 * 8;
+            for (i, &x) in t.data()[..whole].iter().enumerate() {
+                acc[i % 8] += f64::from(x) * f64::from(x);
+            }
+            let tail: f64 = t.data()[whole..].iter().map(|&x| f64::from(x) * f64::from(x)).sum();
+            let want = acc.iter().sum::<f64>() + tail;
+            assert_eq!(t.sum_squares().to_bits(), want.to_bits(), "length {len}");
+        }
     }
 }
