@@ -114,6 +114,14 @@ fn linear() {
 }
 
 #[test]
+fn linear_relu() {
+    let x = away_from_zero(4, 3, 35);
+    check("linear_relu", vec![x, rand(3, 5, -1.0, 1.0, 36), rand(1, 5, -0.2, 0.2, 37)], &|g, v| {
+        g.linear_relu(v[0], v[1], v[2])
+    });
+}
+
+#[test]
 fn add_sub_mul_same_shape_and_broadcast() {
     let shapes = [((3, 4), (3, 4)), ((3, 4), (1, 4)), ((3, 4), (3, 1)), ((3, 1), (1, 1)), ((1, 4), (3, 4))];
     for (k, (sa, sb)) in shapes.into_iter().enumerate() {
@@ -142,6 +150,20 @@ fn activations() {
         vec![rand(3, 4, -3.0, 3.0, 9).map(|x| if (x.abs() - 1.0).abs() < 0.05 { x * 1.2 } else { x })],
         &|g, v| g.clamp(v[0], -1.0, 1.0),
     );
+}
+
+/// Both outputs of the fused squash (f64: the exact formulas), with `u`
+/// large enough that `log(1 - tanh^2)` is far from its small-`u` form.
+#[test]
+fn squash() {
+    check("squash tanh", vec![rand(3, 4, -3.0, 3.0, 31)], &|g, v| g.squash(v[0]).0);
+    check("squash log_det", vec![rand(3, 4, -3.0, 3.0, 32)], &|g, v| g.squash(v[0]).1);
+    check("squash both", vec![rand(3, 4, -3.0, 3.0, 33)], &|g, v| {
+        let (a, ld) = g.squash(v[0]);
+        let s = g.sum_rows(a);
+        g.add(s, ld)
+    });
+    check("squash_tanh", vec![rand(3, 4, -3.0, 3.0, 34)], &|g, v| g.squash_tanh(v[0]));
 }
 
 #[test]

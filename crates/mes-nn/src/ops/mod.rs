@@ -8,6 +8,7 @@ mod matmul;
 pub(crate) mod mix;
 mod reduce;
 pub(crate) mod softmax;
+mod squash;
 mod unary;
 
 #[cfg(test)]
@@ -22,6 +23,7 @@ pub(crate) enum Op<T> {
     Leaf,
     MatMul(Var, Var),
     Linear(Var, Var, Var),
+    LinearRelu(Var, Var, Var),
     Binary(binary::BinaryKind, Var, Var),
     Min(Var, Var),
     Unary(unary::UnaryKind<T>, Var),
@@ -32,6 +34,9 @@ pub(crate) enum Op<T> {
     Slice(Var, usize),
     Gather(Var, Vec<usize>),
     Mix(Var, Vec<Var>),
+    Squash(Var),
+    /// `(u, action)`: `action` is the `Squash` node of `u`, read by the backward.
+    SquashLogDet(Var, Var),
 }
 
 impl<T: Scalar> Op<T> {
@@ -42,7 +47,7 @@ impl<T: Scalar> Op<T> {
                 f(*a);
                 f(*b);
             }
-            Op::Linear(x, w, b) => {
+            Op::Linear(x, w, b) | Op::LinearRelu(x, w, b) => {
                 f(*x);
                 f(*w);
                 f(*b);
@@ -52,7 +57,9 @@ impl<T: Scalar> Op<T> {
             | Op::LogSoftmax(a)
             | Op::Reduce(_, a)
             | Op::Slice(a, _)
-            | Op::Gather(a, _) => f(*a),
+            | Op::Gather(a, _)
+            | Op::Squash(a)
+            | Op::SquashLogDet(a, _) => f(*a),
             Op::Concat(xs) => xs.iter().copied().for_each(f),
             Op::Mix(w, xs) => {
                 f(*w);
@@ -68,6 +75,7 @@ impl<T: Scalar> Op<T> {
             Op::Leaf => {}
             Op::MatMul(a, b) => matmul::backward(*a, *b, g, bp),
             Op::Linear(x, w, b) => matmul::backward_linear(*x, *w, *b, g, bp),
+            Op::LinearRelu(x, w, b) => matmul::backward_linear_relu((*x, *w, *b), out, g, bp),
             Op::Binary(kind, a, b) => binary::backward(*kind, *a, *b, g, bp),
             Op::Min(a, b) => binary::backward_min(*a, *b, g, bp),
             Op::Unary(kind, a) => unary::backward(kind, *a, out, g, bp),
@@ -78,6 +86,8 @@ impl<T: Scalar> Op<T> {
             Op::Slice(a, start) => columns::backward_slice(*a, *start, g, bp),
             Op::Gather(a, idx) => columns::backward_gather(*a, idx, g, bp),
             Op::Mix(w, xs) => mix::backward(*w, xs, g, bp),
+            Op::Squash(u) => squash::backward_tanh(*u, out, g, bp),
+            Op::SquashLogDet(u, action) => squash::backward_log_det(*u, *action, g, bp),
         }
     }
 }
