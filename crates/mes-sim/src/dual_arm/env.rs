@@ -371,14 +371,18 @@ impl Env for DualArmEnv {
         let cell_seed: u64 = self.rng.random();
         let cell_config = self.config.cell.randomise(cell_seed, &ranges);
         let [pre, grasp] = &*self.models;
-        let (cell, control) = ready_cell(pre, grasp, &cell_config).expect("the nominal cell was built, so this one is");
-        (self.cell, self.control) = (cell, control);
+        // `DualArmConfig::validate` bounds the draws, so this builds; if it
+        // did not, the episode ends at its first step rather than panicking.
+        let built = ready_cell(pre, grasp, &cell_config);
+        self.dead = built.is_err();
+        if let Ok((cell, control)) = built {
+            (self.cell, self.control) = (cell, control);
+        }
         self.mapper = ToolMapper::new(pre, grasp);
         self.partner = BaselineDualArm::new(pre, grasp, &cell_config, self.config.baseline);
         self.object_start = iso(&self.cell.object_pose()).translation.vector;
-        self.dead = false;
         self.steps = 0;
-        if self.config.task == DualArmTask::Grasp && self.pre_tilt().is_err() {
+        if !self.dead && self.config.task == DualArmTask::Grasp && self.pre_tilt().is_err() {
             self.dead = true;
         }
         self.prev_tool = self.tool_poses().map(|t| t.translation.vector);

@@ -164,6 +164,33 @@ impl DualArmConfig {
         range("lift_target_m", self.lift_target_m, 0.0, 0.5)?;
         range("topple_deg", self.topple_deg, self.pitch_target_deg, 180.0)?;
         self.cell.validate()?;
+        // Every cell an episode can draw must be valid too.
+        let r = super::cell::CellRanges::default().scaled(self.randomisation_scale);
+        let c = &self.cell;
+        if c.box_x.abs() + r.box_x > 0.3 {
+            return Err(SimError::config(
+                "dual_arm.cell.box_x",
+                c.box_x,
+                format!("plus the {} m drawn must stay within 0.3 m", r.box_x),
+            ));
+        }
+        if let Some(v) = c.base_offset.iter().flatten().find(|v| v.abs() + r.base_offset > 0.1) {
+            return Err(SimError::config(
+                "dual_arm.cell.base_offset",
+                v,
+                format!("plus the {} m drawn must stay within 0.1 m", r.base_offset),
+            ));
+        }
+        for (i, &e) in c.box_size.iter().enumerate() {
+            let (lo, hi) = (e * (1.0 - r.box_size), e * (1.0 + r.box_size));
+            if lo <= 0.005 || hi > 0.5 || (i == 2 && hi / 2.0 >= c.torus_radius) {
+                return Err(SimError::config(
+                    format!("dual_arm.cell.box_size[{i}]"),
+                    e,
+                    format!("drawn within +-{}: {lo:.4} to {hi:.4} m leaves the valid range", r.box_size),
+                ));
+            }
+        }
         self.baseline.validate()
     }
 }

@@ -205,3 +205,16 @@ fn a_box_tipped_past_topple_deg_ends_the_episode() {
         assert!(!s.info.unstable);
     }
 }
+
+#[test]
+fn a_cell_whose_draws_leave_the_valid_ranges_is_an_error_not_a_panic() {
+    let cell = CellConfig { box_x: 0.28, ..CellConfig::default() };
+    let config = DualArmConfig { cell: cell.clone(), ..DualArmConfig::new(DualArmTask::Pregrasp, root()) };
+    let err = DualArmEnv::new(config).unwrap_err().to_string();
+    assert!(err.contains("dual_arm.cell.box_x") && err.contains("0.28"), "{err}");
+    // Without randomisation the same cell is fine.
+    let config = DualArmConfig { cell, randomisation_scale: 0.0, ..DualArmConfig::new(DualArmTask::Pregrasp, root()) };
+    let mut e = DualArmEnv::new(config).unwrap();
+    e.reset(Some(0));
+    assert!(!e.step(&[0.0; 6]).info.unstable);
+}
