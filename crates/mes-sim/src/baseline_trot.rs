@@ -65,13 +65,7 @@ impl Default for TrotConfig {
 
 impl TrotConfig {
     pub fn validate(&self) -> Result<(), SimError> {
-        let check = |field: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(SimError::config(format!("trot.{field}"), v, format!("must be in [{lo}, {hi}]")))
-            }
-        };
+        let check = |field: &str, v, lo, hi| SimError::check_range(format!("trot.{field}"), v, lo, hi);
         check("period_s", self.period_s, 0.1, 2.0)?;
         check("duty", self.duty, 0.2, 0.8)?;
         check("swing_height", self.swing_height, 0.0, 0.2)?;

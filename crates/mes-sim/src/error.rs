@@ -34,6 +34,16 @@ impl SimError {
         Self::Config { file: "config".into(), field: field.into(), value: value.to_string(), reason: reason.into() }
     }
 
+    /// `Ok` when `v` is finite and in `[lo, hi]`, else a config error naming
+    /// `field` and the range: the one range check of every config here.
+    pub(crate) fn check_range(field: impl Into<String>, v: f64, lo: f64, hi: f64) -> Result<(), Self> {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(Self::config(field, v, format!("must be in [{lo}, {hi}]")))
+        }
+    }
+
     /// Names the file a config error came from.
     pub fn in_file(self, file: impl Into<String>) -> Self {
         match self {

@@ -78,13 +78,7 @@ impl Default for BaselineConfig {
 
 impl BaselineConfig {
     pub fn validate(&self) -> Result<(), crate::SimError> {
-        let check = |field: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(crate::SimError::config(format!("baseline.{field}"), v, format!("must be in [{lo}, {hi}]")))
-            }
-        };
+        let check = |field: &str, v, lo, hi| crate::SimError::check_range(format!("baseline.{field}"), v, lo, hi);
         check("tilt_target", self.tilt_target, 0.1, 1.4)?;
         check("push_depth", self.push_depth, 0.0, 0.05)?;
         check("contact_below_top", self.contact_below_top, 0.0, 0.05)?;

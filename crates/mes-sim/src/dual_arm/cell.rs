@@ -174,18 +174,14 @@ impl CellConfig {
         pos("cell.arm_spacing", self.arm_spacing, 0.3, 2.0)?;
         pos("cell.wall_y", self.wall_y, 0.05, 0.8)?;
         pos("cell.wall_height", self.wall_height, 0.01, 1.0)?;
-        if !(self.wall_end_x.is_finite() && (-0.3..=0.5).contains(&self.wall_end_x)) {
-            return Err(SimError::config("cell.wall_end_x", self.wall_end_x, "must be in [-0.3, 0.5] m"));
-        }
+        SimError::check_range("cell.wall_end_x", self.wall_end_x, -0.3, 0.5)?;
         for (i, &s) in self.box_size.iter().enumerate() {
             pos(&format!("cell.box_size[{i}]"), s, 0.005, 0.5)?;
         }
         pos("cell.box_mass", self.box_mass, 0.0, 10.0)?;
         pos("cell.friction", self.friction, 0.0, 2.0)?;
         pos("cell.wall_friction", self.wall_friction, -1e-12, 2.0)?;
-        if !(self.box_x.is_finite() && self.box_x.abs() <= 0.3) {
-            return Err(SimError::config("cell.box_x", self.box_x, "must be in [-0.3, 0.3] m"));
-        }
+        SimError::check_range("cell.box_x", self.box_x, -0.3, 0.3)?;
         if let Some(v) = self.base_offset.iter().flatten().find(|v| !(v.is_finite() && v.abs() <= 0.1)) {
             return Err(SimError::config("cell.base_offset", v, "each must be in [-0.1, 0.1] m"));
         }

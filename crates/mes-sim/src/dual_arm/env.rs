@@ -46,6 +46,8 @@ pub struct DualArmEnv {
     /// Each tool point at the ready pose, world (subtracted in observations).
     ready_tool: [Vector3<f64>; 2],
     prev_tool: [Vector3<f64>; 2],
+    /// Both tool poses at the last measurement (`s_t` of the next step).
+    tools: [Isometry3<f64>; 2],
     object_start: Vector3<f64>,
     rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
@@ -127,6 +129,7 @@ impl DualArmEnv {
             nominal,
             ready_tool,
             prev_tool: ready_tool,
+            tools: [Isometry3::identity(); 2],
             object_start: Vector3::zeros(),
             rng: ChaCha8Rng::seed_from_u64(0),
             noise_rng: ChaCha8Rng::seed_from_u64(1),
@@ -219,7 +222,8 @@ impl DualArmEnv {
     }
 
     fn measure(&mut self) {
-        let tools = self.tool_poses();
+        self.tools = self.tool_poses();
+        let tools = self.tools;
         let box_pose = iso(&self.cell.object_pose());
         let goal = self.partner.grasp_pose(&box_pose).translation.vector;
         let (_, qdot) = self.control.observation();
@@ -242,7 +246,9 @@ impl DualArmEnv {
         let mut gauss = |sd: f64| if sd > 0.0 { sd * Distribution::<f64>::sample(&StandardNormal, rng) } else { 0.0 };
         let (q, qdot) = self.control.observation();
         let ready = [self.models[0].ready(), self.models[1].ready()];
-        let mut vars: Vec<f64> = Vec::with_capacity(self.full.len());
+        // Refilled in place: the observation allocates nothing but the step's `obs`.
+        let mut vars = std::mem::take(&mut self.full);
+        vars.clear();
         for arm in 0..2 {
             let at = arm * ARM_JOINTS;
             vars.extend((0..ARM_JOINTS).map(|j| q[at + j] - ready[arm][j] + gauss(noise.joint_pos)));
@@ -273,7 +279,7 @@ impl DualArmEnv {
             col += width;
         }
         vars.extend(&self.action);
-        self.full.copy_from_slice(&vars);
+        self.full = vars;
     }
 
     fn observation(&mut self) -> Vec<f32> {
@@ -295,7 +301,7 @@ impl DualArmEnv {
 
     /// The measured tool poses in action units (`q_t` of eq. 5).
     fn pose_in_action_units(&self) -> Vec<f32> {
-        let tools = self.tool_poses();
+        let tools = &self.tools;
         let mut out = vec![0.0f32; self.config.task.action_dim()];
         let mut at = 0;
         if self.config.task.moves_pregrasp_arm() {
@@ -385,7 +391,8 @@ impl Env for DualArmEnv {
         if !self.dead && self.config.task == DualArmTask::Grasp && self.pre_tilt().is_err() {
             self.dead = true;
         }
-        self.prev_tool = self.tool_poses().map(|t| t.translation.vector);
+        self.tools = self.tool_poses();
+        self.prev_tool = self.tools.map(|t| t.translation.vector);
         self.action = self.pose_in_action_units().iter().map(|&a| a as f64).collect();
         self.terms.fill(0.0);
         self.measure();

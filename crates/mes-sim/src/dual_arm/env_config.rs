@@ -145,13 +145,7 @@ impl DualArmConfig {
     }
 
     pub fn validate(&self) -> Result<(), SimError> {
-        let range = |field: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(SimError::config(format!("dual_arm.{field}"), v, format!("must be in [{lo}, {hi}]")))
-            }
-        };
+        let range = |field: &str, v, lo, hi| SimError::check_range(format!("dual_arm.{field}"), v, lo, hi);
         range("episode_s", self.episode_s, 0.2, 120.0)?;
         range("randomisation_scale", self.randomisation_scale, 0.0, 1.0)?;
         range("noise.joint_pos", self.noise.joint_pos, 0.0, 0.1)?;

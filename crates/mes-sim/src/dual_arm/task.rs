@@ -154,7 +154,8 @@ impl DualArmReward {
 
     /// Eq. 10 on `m`; writes the weighted terms (summing to the return value).
     pub fn evaluate(&mut self, m: &DualArmMeasurement, targets: &DualArmTargets, terms: &mut [f64]) -> f64 {
-        let zero = vec![0.0; m.qdot.len()];
+        const ZERO: [f64; 2 * super::arm::ARM_JOINTS + 2] = [0.0; 2 * super::arm::ARM_JOINTS + 2];
+        let zero = &ZERO[..m.qdot.len()];
         let both = m.finger_contact[0] && m.finger_contact[1];
         let inputs: Vec<TermInput<'_>> = self
             .quantities
@@ -171,7 +172,7 @@ impl DualArmReward {
                     desired: std::slice::from_ref(&targets.lift),
                     current: std::slice::from_ref(&m.lift),
                 },
-                Quantity::JointVel => TermInput::Residual { desired: &zero, current: &m.qdot },
+                Quantity::JointVel => TermInput::Residual { desired: zero, current: &m.qdot },
             })
             .collect();
         self.reward.evaluate(&inputs, None, &mut self.breakdown).expect("inputs are built to match the reward's terms");
