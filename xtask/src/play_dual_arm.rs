@@ -189,13 +189,14 @@ fn report(
     }
     let mut t = crate::report::Table::new(
         format!("played the {title} (seed {})", p.seed),
-        &["tilt max", "grasped", "lifted", "held", "success", "time"],
+        &["tilt max", "grasped", "lifted", "held", "arms touched", "success", "time"],
     );
     t.row(vec![
         format!("{:.1} deg", summary.tilt_deg_max),
         if summary.grasped { "yes" } else { "no" }.into(),
         format!("{:.3} m", summary.lifted_m),
         format!("{:.1} s", summary.held_s),
+        if summary.arms_collided { "yes" } else { "no" }.into(),
         if summary.success { "yes" } else { "no" }.into(),
         format!("{:.1} s", summary.duration_s),
     ]);

@@ -3,50 +3,65 @@
 //! targets by IK at 25 Hz). It proves the task solvable and gives each
 //! expert a reference:
 //!
-//! 1. Tilt (the pregrasp arm): the ball pushes the box's free end face
-//!    towards the wall, just below its top edge, and moves on an arc about
-//!    the box's top edge at the wall. Box and ball pinch the box against the
-//!    wall, and the free end swings up. The arc's angle leads the measured
-//!    pitch, so the push follows the box, until the pitch passes
-//!    `tilt_target`; then it holds.
-//! 2. Grasp (the grasp arm): the hand comes in along the box's long axis
-//!    from its +x end, fingers open and across the 4 cm thickness, closes,
-//!    then lifts; the pregrasp arm backs off once the fingers hold.
+//! 1. Tilt (the pregrasp arm): the rubber ball presses the box's free end
+//!    face towards the wall, just below its top edge, and follows the face
+//!    as the box would turn with its wall-side bottom edge on the table
+//!    (sliding out from the wall) and its top edge on the wall (sliding
+//!    down it). The commanded pitch leads the measured one, so friction
+//!    lifts the free end, until `tilt_target`; then it holds.
+//! 2. Grasp (the grasp arm): with the box held up, the hand comes in at the
+//!    raised edge, fingers straddling the 4 cm thickness near the box's
+//!    middle (so the box's weight gives little torque about the pinch),
+//!    closes, and lifts; the pregrasp arm backs off once the fingers hold.
 
-use rapier3d::prelude::nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
 use super::arm::{ARM_JOINTS, ArmModel, IkConfig};
 use super::cell::{Cell, CellConfig, Side};
+
+/// The pusher's ball radius, m (`pregrasp_ee_tip` in the URDF).
+const BALL_RADIUS: f64 = 0.025;
 
 /// What the controller does, with its timing (s), lengths (m) and angles
 /// (rad); from TOML (`xtask play --robot dual-arm --baseline FILE`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BaselineConfig {
-    /// Stop tilting when the box's pitch passes this, rad (47 deg).
+    /// The pitch the pusher holds the box at, rad (50 deg); the grasp
+    /// starts once the box is within `hand_over_margin` of it (0.05 rad).
     pub tilt_target: f64,
+    pub hand_over_margin: f64,
     /// How far the ball's centre sits inside the end face: the press, m (0.02).
     pub push_depth: f64,
     /// Contact height below the box's top edge, m (0.015).
     pub contact_below_top: f64,
-    /// Where along the box the ball pushes, from its centre, m (0; negative
-    /// keeps it in front of a wall that ends before the box's +x end).
+    /// Where along the box the ball pushes, from its centre, m (0: an
+    /// off-centre push of 2 or 4 cm turns the box along the wall and tilts
+    /// 5 of 21 cells, against 11 from the centre).
     pub push_x: f64,
-    /// Arc speed, rad/s (0.3), and how far it may lead the measured pitch (0.1 rad).
+    /// The pusher's rod leans from vertical: about the world's y axis
+    /// (`pusher_lean`, rad, positive towards its own base; -0.3 tilts 21 of
+    /// 21 cells past 45 deg where a vertical rod tilts 11) and about x
+    /// (`pusher_tip`, rad, positive pointing it towards the wall; 0.5 to
+    /// 1.3 tilt none).
+    pub pusher_lean: f64,
+    pub pusher_tip: f64,
+    /// How many times the pusher may start the tilt (3): the box falling
+    /// back off the ball starts it again.
+    pub tries: usize,
+    /// Arc speed, rad/s (0.3), and how far the commanded pitch may lead
+    /// the measured one (0.1 rad).
     pub tilt_rate: f64,
     pub tilt_lead: f64,
-    /// Where the fingers close along the box's long axis, from its +x end
-    /// (0.035), and across its width towards the raised end (0.03).
-    pub grasp_inset: f64,
-    pub grasp_towards_top: f64,
-    /// The approach's tilt from the box's long axis towards its plane's
-    /// downhill direction, rad (1.0): from above, where the arm reaches.
-    pub approach_tilt: f64,
+    /// Where the fingers close: along the box's length from its centre (0.01),
+    /// and how deep the fingertips reach past the raised edge (0.03).
+    pub grasp_x: f64,
+    pub grasp_depth: f64,
     /// Lift height, m (0.10), and how long each grasp phase lasts, s.
     pub lift: f64,
     /// Closing force per finger while lifting and holding, N (0: position
-    /// control only; 20 and 40 N made the box move more in the hand).
+    /// control only).
     pub grip_force: f64,
     pub approach_s: f64,
     pub insert_s: f64,
@@ -57,15 +72,18 @@ pub struct BaselineConfig {
 impl Default for BaselineConfig {
     fn default() -> Self {
         Self {
-            tilt_target: 47f64.to_radians(),
+            tilt_target: 50f64.to_radians(),
+            hand_over_margin: 0.05,
             push_depth: 0.02,
             contact_below_top: 0.015,
             push_x: 0.0,
+            pusher_lean: -0.3,
+            pusher_tip: 0.0,
+            tries: 3,
             tilt_rate: 0.3,
             tilt_lead: 0.1,
-            grasp_inset: 0.035,
-            grasp_towards_top: 0.03,
-            approach_tilt: 0.0,
+            grasp_x: 0.01,
+            grasp_depth: 0.03,
             lift: 0.10,
             grip_force: 0.0,
             approach_s: 2.5,
@@ -80,14 +98,16 @@ impl BaselineConfig {
     pub fn validate(&self) -> Result<(), crate::SimError> {
         let check = |field: &str, v, lo, hi| crate::SimError::check_range(format!("baseline.{field}"), v, lo, hi);
         check("tilt_target", self.tilt_target, 0.1, 1.4)?;
+        check("hand_over_margin", self.hand_over_margin, 0.0, 0.5)?;
         check("push_depth", self.push_depth, 0.0, 0.05)?;
         check("contact_below_top", self.contact_below_top, 0.0, 0.05)?;
         check("push_x", self.push_x, -0.2, 0.2)?;
+        check("pusher_lean", self.pusher_lean, -1.2, 1.2)?;
+        check("pusher_tip", self.pusher_tip, -1.6, 1.6)?;
         check("tilt_rate", self.tilt_rate, 0.01, 3.0)?;
         check("tilt_lead", self.tilt_lead, 0.0, 1.0)?;
-        check("grasp_inset", self.grasp_inset, 0.0, 0.1)?;
-        check("grasp_towards_top", self.grasp_towards_top, -0.1, 0.1)?;
-        check("approach_tilt", self.approach_tilt, -1.6, 1.6)?;
+        check("grasp_x", self.grasp_x, -0.1, 0.1)?;
+        check("grasp_depth", self.grasp_depth, -0.02, 0.05)?;
         check("lift", self.lift, 0.0, 0.5)?;
         check("grip_force", self.grip_force, 0.0, 70.0)?;
         for (f, v) in [
@@ -129,14 +149,18 @@ pub struct BaselineDualArm {
     phase: Phase,
     /// Time in the current phase, s.
     t: f64,
+    /// The commanded pitch, rad.
     theta: f64,
-    /// The grasp pose, fixed when the approach starts.
+    /// The highest pitch of this try, rad, and the tries so far.
+    best_pitch: f64,
+    tries: usize,
+    /// The grasp pose, followed until the fingers close, then fixed.
     grasp: Option<Isometry3<f64>>,
+    /// Where the pusher backs off to once the hand holds the box.
+    retreat: Option<Isometry3<f64>>,
     down: UnitQuaternion<f64>,
     /// The grasp arm's ready tool pose in its base frame (where it waits).
     grasp_ready: Isometry3<f64>,
-    /// The box's x, read each step (the arc lies in its y-z plane).
-    x: f64,
 }
 
 pub(crate) fn iso(p: &Pose) -> Isometry3<f64> {
@@ -145,9 +169,26 @@ pub(crate) fn iso(p: &Pose) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::new(t.x as f64, t.y as f64, t.z as f64), UnitQuaternion::new_normalize(q))
 }
 
+/// The box of `cell` at rest against the wall (its start), or tilted by
+/// `pitch` rad the way the pusher tilts it: free end up, the wall-side
+/// bottom edge on the table and the top edge against the wall.
+pub fn tilted_box_pose(cell: &CellConfig, pitch: f64) -> Isometry3<f64> {
+    let [_, by, bz] = cell.object_extent().map(|s| s / 2.0);
+    let (s, c) = pitch.sin_cos();
+    // The bottom edge at the wall slides out by 2 bz sin(pitch); the centre
+    // sits at (-by, bz) from that edge in the box's turned frame.
+    let edge_y = cell.wall_y - 2.0 * bz * s;
+    let y = edge_y - by * c + bz * s;
+    let z = by * s + bz * c;
+    let turn = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -pitch);
+    Isometry3::from_parts(Translation3::new(cell.box_x, y, z), turn)
+}
+
 impl BaselineDualArm {
     pub fn new(pregrasp: &ArmModel, grasp: &ArmModel, cell: &CellConfig, config: BaselineConfig) -> Self {
-        let down = pregrasp.forward(&pregrasp.ready()).rotation;
+        let lean = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), config.pusher_tip)
+            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -config.pusher_lean);
+        let down = lean * pregrasp.forward(&pregrasp.ready()).rotation;
         let grasp_ready = grasp.forward(&grasp.ready());
         Self {
             config,
@@ -155,10 +196,12 @@ impl BaselineDualArm {
             phase: Phase::Reach,
             t: 0.0,
             theta: 0.0,
+            best_pitch: 0.0,
+            tries: 1,
             grasp: None,
+            retreat: None,
             down,
             grasp_ready,
-            x: cell.box_x,
         }
     }
 
@@ -166,17 +209,24 @@ impl BaselineDualArm {
         self.phase
     }
 
-    /// The pregrasp ball's target: on the arc about the box's top edge at
-    /// the wall, `theta` up from flat, `back` m away from the face.
-    fn push_point(&self, theta: f64, back: f64) -> Isometry3<f64> {
-        let c = &self.cell;
-        let extent = c.object_extent();
-        let (qy, qz) = (c.wall_y, extent[2]);
-        let (ly, lz) = (-(extent[1] + 0.025 - self.config.push_depth + back), -self.config.contact_below_top);
-        let y = qy + ly * theta.cos() + lz * theta.sin();
-        let z = qz - ly * theta.sin() + lz * theta.cos();
-        let x = self.x + self.config.push_x;
-        Isometry3::from_parts(Translation3::new(x, y, z), self.down)
+    /// The ball's target on the free end face of the box at `box_pose`,
+    /// `back` m off the press.
+    fn push_point(&self, box_pose: &Isometry3<f64>, back: f64) -> Isometry3<f64> {
+        let c = &self.config;
+        let [_, by, bz] = self.cell.object_extent().map(|s| s / 2.0);
+        let local = Point3::new(c.push_x, -(by + BALL_RADIUS - c.push_depth + back), bz - c.contact_below_top);
+        let p = box_pose * local;
+        Isometry3::from_parts(Translation3::from(p.coords), self.down)
+    }
+
+    /// The box as the tilt should have it at the commanded pitch: on the
+    /// wall and the table, at the measured box's x. The press is planned on
+    /// this rather than on the measured box, so that it pushes the box back
+    /// against the wall when it slides off.
+    fn planned_box(&self, measured: &Isometry3<f64>) -> Isometry3<f64> {
+        let mut planned = tilted_box_pose(&self.cell, self.theta);
+        planned.translation.x = measured.translation.x;
+        planned
     }
 
     /// The next targets of both arms, from the cell's state (25 Hz).
@@ -184,7 +234,6 @@ impl BaselineDualArm {
         let dt = 1.0 / 25.0;
         self.t += dt;
         let box_pose = iso(&cell.object_pose());
-        self.x = box_pose.translation.x;
         let pitch = cell.object_pitch();
         let open = 0.04;
         let grasp_rest = self.grasp_rest(cell);
@@ -201,16 +250,15 @@ impl BaselineDualArm {
         let grasp = match (self.phase, self.grasp) {
             (Phase::Approach, Some(g)) => {
                 // In a straight line (and a slerp) from the waiting pose to
-                // 10 cm out along the approach, smoothly.
-                // (The last 0.5 s holds still, so the arm settles before going in.)
+                // 10 cm out along the approach, smoothly; the last 0.5 s
+                // holds still, so the arm settles before going in.
                 let s = smooth(self.t / (c.approach_s - 0.5));
                 let out = g * Isometry3::translation(0.0, 0.0, -0.10);
-                let from = self.grasp_rest(cell);
                 if self.t >= c.approach_s {
                     next(Phase::Insert, self);
                 }
-                let p = from.translation.vector.lerp(&out.translation.vector, s);
-                let r = from.rotation.slerp(&out.rotation, s);
+                let p = grasp_rest.translation.vector.lerp(&out.translation.vector, s);
+                let r = grasp_rest.rotation.slerp(&out.rotation, s);
                 ToolTarget { pose: Isometry3::from_parts(Translation3::from(p), r), fingers: [open; 2] }
             }
             (Phase::Insert, Some(g)) => {
@@ -228,8 +276,8 @@ impl BaselineDualArm {
                 ToolTarget { pose: g, fingers: [open * (1.0 - s); 2] }
             }
             (Phase::Lift, Some(g)) => {
-                let s = (self.t / c.lift_s).min(1.0);
-                if s >= 1.0 {
+                let s = smooth(self.t / c.lift_s);
+                if self.t >= c.lift_s {
                     next(Phase::Hold, self);
                 }
                 let up = Translation3::from(g.translation.vector + Vector3::new(0.0, 0.0, c.lift * s));
@@ -249,42 +297,62 @@ impl BaselineDualArm {
     pub fn pusher_target(&mut self, cell: &Cell) -> Isometry3<f64> {
         self.t += 1.0 / 25.0;
         let box_pose = iso(&cell.object_pose());
-        self.x = box_pose.translation.x;
         self.pusher(cell.object_pitch(), &box_pose, false)
     }
 
     /// The pusher's phases; with `hand_over`, the tilt's end starts the grasp.
     fn pusher(&mut self, pitch: f64, box_pose: &Isometry3<f64>, hand_over: bool) -> Isometry3<f64> {
-        let dt = 1.0 / 25.0;
+        let c = self.config;
         match self.phase {
             Phase::Reach => {
-                let s = (self.t / 1.0).min(1.0);
-                if s >= 1.0 {
+                let s = smooth(self.t / 1.0);
+                if self.t >= 1.0 {
                     self.phase = Phase::Tilt;
                     self.t = 0.0;
                 }
-                self.push_point(0.0, 0.05 * (1.0 - s))
+                self.push_point(&self.planned_box(box_pose), 0.05 * (1.0 - s))
             }
             Phase::Tilt | Phase::Approach | Phase::Insert | Phase::Close => {
-                // The arc leads the box by at most `tilt_lead` and stops just past the target.
-                let c = self.config;
+                // The arc leads the box by at most `tilt_lead`, slows near
+                // the target and stops there.
+                self.best_pitch = self.best_pitch.max(pitch);
+                if self.phase == Phase::Tilt
+                    && self.best_pitch > 0.15
+                    && pitch < self.best_pitch - 0.15
+                    && self.tries < c.tries
+                {
+                    // The box slipped off the ball and fell back: again, from 5 cm off.
+                    self.tries += 1;
+                    (self.phase, self.t, self.theta, self.best_pitch) = (Phase::Reach, 0.0, 0.0, 0.0);
+                    return self.push_point(&self.planned_box(box_pose), 0.05);
+                }
                 let rate = if pitch > c.tilt_target - 0.2 { c.tilt_rate / 3.0 } else { c.tilt_rate };
-                self.theta = (self.theta + rate * dt).min(pitch + c.tilt_lead).min(c.tilt_target + 0.03);
-                if hand_over && self.phase == Phase::Tilt && pitch >= c.tilt_target {
+                self.theta = (self.theta + rate / 25.0).min(pitch + c.tilt_lead).min(c.tilt_target);
+                if hand_over && self.phase == Phase::Tilt && pitch >= c.tilt_target - c.hand_over_margin {
                     self.grasp = Some(self.grasp_pose(box_pose));
                     self.phase = Phase::Approach;
                     self.t = 0.0;
                 }
-                self.push_point(self.theta, 0.0)
+                self.push_point(&self.planned_box(box_pose), 0.0)
             }
-            Phase::Lift | Phase::Hold => self.push_point(self.theta, 0.06),
+            Phase::Lift | Phase::Hold => {
+                // Back off from where it held: away from the wall and down,
+                // out of the way of the box going up in the hand.
+                if self.retreat.is_none() {
+                    let held = self.push_point(&self.planned_box(box_pose), 0.0);
+                    let mut p = held.translation.vector + Vector3::new(0.0, -0.10, 0.0);
+                    p.z = (p.z - 0.03).max(0.05);
+                    self.retreat = Some(Isometry3::from_parts(Translation3::from(p), held.rotation));
+                }
+                self.retreat.expect("set above")
+            }
         }
     }
 
-    /// Where the pusher starts: 3 cm off the middle of the box's free face
-    /// on the nominal cell, the centre of the pregrasp policy's actions.
+    /// Where the pusher starts: 3 cm off the box's free face, in the
+    /// middle, on the nominal cell: the centre of the pregrasp policy's actions.
     pub fn pusher_start(&self) -> Isometry3<f64> {
-        let mut at = self.push_point(0.0, 0.03);
+        let mut at = self.push_point(&tilted_box_pose(&self.cell, 0.0), 0.03);
         at.translation.x = 0.0;
         at
     }
@@ -294,19 +362,18 @@ impl BaselineDualArm {
         iso(&cell.base_pose(Side::Grasp)) * self.grasp_ready
     }
 
-    /// Fingertips between the box's faces near its +x end, approaching
-    /// in the box's plane (its -x axis tilted by `approach_tilt` towards
-    /// +y, downhill), the fingers closing along its thickness.
+    /// Fingertips `grasp_depth` past the box's raised edge, `grasp_x` from
+    /// its middle, approaching across the box towards the wall (its +y
+    /// axis), the fingers closing along its thickness.
     pub fn grasp_pose(&self, box_pose: &Isometry3<f64>) -> Isometry3<f64> {
-        let c = &self.cell;
-        let local =
-            Vector3::new(c.object_extent()[0] / 2.0 - self.config.grasp_inset, -self.config.grasp_towards_top, 0.0);
-        let p = box_pose * rapier3d::prelude::nalgebra::Point3::from(local);
+        let c = &self.config;
+        let by = self.cell.object_extent()[1] / 2.0;
+        // The tool point sits 5 mm inside the fingertips.
+        let p = box_pose * Point3::new(c.grasp_x, -by + c.grasp_depth - 0.005, 0.0);
         let r = box_pose.rotation;
-        let b = self.config.approach_tilt;
-        let z = r * Vector3::new(-b.cos(), b.sin(), 0.0);
-        // Fingers along the box's -z: of the two rolls this one lies inside
-        // the wrist's range from the grasp arm's side.
+        let z = r * Vector3::y();
+        // Of the two rolls this one lies inside the wrist's range from the
+        // grasp arm's side.
         let y = r * -Vector3::z();
         let x = y.cross(&z);
         let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));

@@ -51,6 +51,11 @@ pub struct CellConfig {
     /// effector (0.6); of the wall (0.3, so the box slides along it).
     pub friction: f64,
     pub wall_friction: f64,
+    /// Coulomb friction of the pusher's rubber tip and the fingers' rubber
+    /// pads (1.0). rapier averages two colliders' coefficients unless one
+    /// asks for another rule; the pads ask for the larger, so against the
+    /// box they grip with this whatever the box's own friction.
+    pub pad_friction: f64,
     /// Offsets of the two arms' bases from their nominal places (pregrasp,
     /// grasp), m: calibration error (randomised +-1 cm).
     pub base_offset: [[f64; 3]; 2],
@@ -79,6 +84,7 @@ impl Default for CellConfig {
             box_x: 0.0,
             friction: 0.6,
             wall_friction: 0.3,
+            pad_friction: 1.0,
             base_offset: [[0.0; 3]; 2],
             substeps: 4,
             object: CellObject::Box,
@@ -181,6 +187,7 @@ impl CellConfig {
         pos("cell.box_mass", self.box_mass, 0.0, 10.0)?;
         pos("cell.friction", self.friction, 0.0, 2.0)?;
         pos("cell.wall_friction", self.wall_friction, -1e-12, 2.0)?;
+        pos("cell.pad_friction", self.pad_friction, -1e-12, 2.0)?;
         SimError::check_range("cell.box_x", self.box_x, -0.3, 0.3)?;
         if let Some(v) = self.base_offset.iter().flatten().find(|v| !(v.is_finite() && v.abs() <= 0.1)) {
             return Err(SimError::config("cell.base_offset", v, "each must be in [-0.1, 0.1] m"));
@@ -416,6 +423,22 @@ impl Cell {
         ArmCollisions { between_arms, self_collision }
     }
 
+    /// The links of the two arms that overlap now (pregrasp link, grasp
+    /// link): what `ArmCollisions::between_arms` saw.
+    pub fn links_between_arms(&self) -> Vec<(&str, &str)> {
+        let [p, g] = &self.arms;
+        let mut out = Vec::new();
+        for (na, a) in &p.colliders {
+            for (nb, b) in &g.colliders {
+                let ((pa, sa), (pb, sb)) = (self.collider_now(*a), self.collider_now(*b));
+                if rapier3d::parry::query::intersection_test(&pa, sa, &pb, sb).is_ok_and(|r| r.intersecting) {
+                    out.push((na.as_str(), nb.as_str()));
+                }
+            }
+        }
+        out
+    }
+
     /// A collider's pose from its body's (colliders follow their bodies only
     /// at the next step, so after [`Cell::set_arm`] theirs are stale).
     fn collider_now(&self, h: ColliderHandle) -> (Pose, &dyn rapier3d::parry::shape::Shape) {
@@ -489,6 +512,13 @@ fn insert_arm(pw: &mut PhysicsWorld, model: &ArmModel, base: Pose, config: &Cell
         .iter()
         .zip(names)
         .flat_map(|(l, name)| l.colliders.iter().map(move |c| (name.clone(), c.handle)))
-        .collect();
+        .collect::<Vec<_>>();
+    for (name, h) in &colliders {
+        if name.ends_with("_ee") || name.contains("_finger_") {
+            let c = &mut pw.colliders[*h];
+            c.set_friction(config.pad_friction as Real);
+            c.set_friction_combine_rule(CoefficientCombineRule::Max);
+        }
+    }
     Ok(ArmRt { joints, flange, base, colliders })
 }

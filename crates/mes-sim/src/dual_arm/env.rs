@@ -9,10 +9,10 @@ use mes_env::{BoxSpace, Catalogue, Env, Info, ObsLayout, Step};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use rapier3d::prelude::nalgebra::{Isometry3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::prelude::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::arm::{ARM_JOINTS, ArmModel};
-use super::baseline::{BaselineDualArm, ToolMapper, ToolTarget, iso};
+use super::baseline::{BaselineDualArm, ToolMapper, ToolTarget, iso, tilted_box_pose};
 use super::catalogue;
 use super::cell::{Cell, CellRanges, Side};
 use super::control::ArmControl;
@@ -208,11 +208,13 @@ impl DualArmEnv {
     }
 
     /// The grasp task's start: the scripted pusher tilts the box to the
-    /// baseline's `tilt_target` (or gives up after [`TILT_TIMEOUT_S`]).
+    /// baseline's hand-over pitch, `tilt_target - hand_over_margin` (or
+    /// gives up after [`TILT_TIMEOUT_S`]).
     fn pre_tilt(&mut self) -> Result<(), SimError> {
         let rest = self.grasp_rest();
         for _ in 0..(TILT_TIMEOUT_S * 25.0) as usize {
-            if self.cell.object_pitch() >= self.config.baseline.tilt_target {
+            let b = &self.config.baseline;
+            if self.cell.object_pitch() >= b.tilt_target - b.hand_over_margin {
                 break;
             }
             let pusher = ToolTarget { pose: self.partner.pusher_target(&self.cell), fingers: [0.0; 2] };
@@ -337,17 +339,10 @@ impl DualArmEnv {
     }
 }
 
-/// The grasp pose on the nominal box tilted to `theta_d` about its top edge
-/// at the wall (its free end up).
+/// The grasp pose on the nominal box tilted to `theta_d` the way the
+/// pusher tilts it (its free end up).
 fn nominal_grasp(partner: &BaselineDualArm, config: &DualArmConfig) -> Isometry3<f64> {
-    let c = &config.cell;
-    let [_, by, bz] = c.object_extent().map(|s| s / 2.0);
-    let pivot = Vector3::new(0.0, c.wall_y, 2.0 * bz);
-    let rest = Isometry3::translation(0.0, c.wall_y - by, bz);
-    let turn = Rotation3::from_axis_angle(&Vector3::x_axis(), -config.pitch_target_deg.to_radians());
-    let about = Isometry3::from_parts(Translation3::from(pivot), turn.into())
-        * Isometry3::from_parts(Translation3::from(-pivot), UnitQuaternion::identity());
-    partner.grasp_pose(&(about * rest))
+    partner.grasp_pose(&tilted_box_pose(&config.cell, config.pitch_target_deg.to_radians()))
 }
 
 impl Catalogue for DualArmEnv {

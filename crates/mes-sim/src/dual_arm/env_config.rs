@@ -49,7 +49,7 @@ pub struct DualArmConfig {
     #[serde(default = "default_topple_deg")]
     pub topple_deg: f64,
     /// The scripted pregrasp arm of the grasp task, and the grasp position
-    /// `p_d` on the box (`grasp_inset`, `grasp_towards_top`).
+    /// `p_d` on the box (`grasp_x`, `grasp_depth`).
     #[serde(default)]
     pub baseline: BaselineConfig,
 }

@@ -49,6 +49,9 @@ pub struct DualArmSummary {
     pub duration_s: f64,
     /// The simulation blew up (the run stopped there).
     pub unstable: bool,
+    /// The arms touched each other, or one itself, at some step (what
+    /// ends a learning env's episode).
+    pub arms_collided: bool,
 }
 
 fn phase_name(p: Phase) -> &'static str {
@@ -95,6 +98,7 @@ pub fn run_baseline(
     observe(&cell, &trace[0]);
     let mut targets = Vec::new();
     let mut unstable = false;
+    let mut collided = false;
     for k in 1..=(seconds * 25.0).round() as usize {
         let tools = controller.targets(&cell);
         // Once closed, the hand holds with a force, not by position alone.
@@ -106,11 +110,19 @@ pub fn run_baseline(
             unstable = true;
             break;
         }
+        let c = cell.arm_collisions();
+        collided |= c.between_arms || c.self_collision.iter().any(|&b| b);
         let s = sample(&cell, k as f64 / 25.0, controller.phase(), ik_error);
         observe(&cell, &s);
         trace.push(s);
     }
-    Ok((summarise(&trace, unstable), trace))
+    let mut summary = summarise(&trace, unstable);
+    // Arm links pass through each other in the simulation (only their
+    // contacts with the scene and the object are solved), so a run whose
+    // arms overlapped did not happen as simulated: no success.
+    summary.arms_collided = collided;
+    summary.success &= !collided;
+    Ok((summary, trace))
 }
 
 /// One sample of the cell at time `t`; `z0` is the box centre's start height, m.
@@ -143,5 +155,6 @@ pub fn summarise(trace: &[DualArmSample], unstable: bool) -> DualArmSummary {
         success: !unstable && tilt_deg_max >= TILT_FLOOR_DEG && grasped && held_s >= HOLD_FLOOR_S,
         duration_s: last.time_s,
         unstable,
+        arms_collided: false,
     }
 }

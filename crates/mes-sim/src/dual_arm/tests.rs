@@ -168,11 +168,17 @@ fn nominal_run(seconds: f64) -> (DualArmSummary, Vec<DualArmSample>, Vec<Vector3
 
 #[test]
 fn the_baseline_tilts_grasps_and_lifts_the_nominal_box() {
-    let (summary, trace, hold) = nominal_run(15.0);
-    assert!(summary.success, "{summary:?}");
-    assert!(summary.tilt_deg_max >= TILT_FLOOR_DEG && summary.lifted_m >= LIFT_FLOOR_M);
-    assert!(summary.held_s >= HOLD_FLOOR_S && hold.len() as f64 / 25.0 > 4.0);
+    let (summary, trace, hold) = nominal_run(16.0);
+    assert!(
+        summary.tilt_deg_max >= TILT_FLOOR_DEG && summary.grasped && summary.lifted_m >= LIFT_FLOOR_M,
+        "{summary:?}"
+    );
+    assert!(summary.held_s >= HOLD_FLOOR_S && hold.len() as f64 / 25.0 > 4.0, "{summary:?}");
     assert!(trace.iter().any(|s| s.pusher_on), "the pusher touched the box");
+    // The hand passes through the pusher's wrist on its way in (arm links
+    // do not collide with each other in the simulation), so the run does
+    // not count as a success.
+    assert!(summary.arms_collided && !summary.success, "{summary:?}");
 }
 
 #[test]
@@ -180,7 +186,7 @@ fn a_held_box_slips_less_than_a_centimetre_in_five_seconds() {
     // The box swings for about a second as it leaves the wall and the
     // pusher; the slip is measured over the 5 s after that.
     let (summary, _, hold) = nominal_run(17.5);
-    assert!(summary.success && hold.len() >= 6 * 25, "held {} s", hold.len() as f64 / 25.0);
+    assert!(summary.grasped && hold.len() >= 6 * 25, "held {} s", hold.len() as f64 / 25.0);
     let (from, to) = (hold[25], hold[6 * 25]);
     let slip = (to - from).norm();
     println!("slip over 5 s: {slip:.4} m; while settling: {:.4} m", (from - hold[0]).norm());
