@@ -190,9 +190,19 @@ mod tests {
             one_short_epoch(&mut config, 200, 150, 32);
             config.sac.hidden = vec![32, 32];
             config.env.dual_arm.as_mut().unwrap().episode_s = 2.0;
+            if let Some(ws) = config.warm_start.as_mut() {
+                ws.episodes = 2;
+                ws.clone.as_mut().unwrap().epochs = 2;
+            }
             let out = std::env::temp_dir().join(format!("mes-xtask-dual-{name}-{}", std::process::id()));
             let _ = std::fs::remove_dir_all(&out);
             train_run(&config, &out, false).unwrap();
+            if name == "pregrasp" {
+                // The scripted tilt demonstrated both 2 s episodes.
+                let ws: serde_json::Value =
+                    serde_json::from_str(&std::fs::read_to_string(out.join("warm_start.json")).unwrap()).unwrap();
+                assert_eq!(ws["transitions"], 100, "{ws}");
+            }
             let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
             let header = log.lines().next().unwrap();
             assert!(header.contains(&format!("reward_{name}.")), "{name}: {header}");

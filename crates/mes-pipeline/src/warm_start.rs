@@ -13,6 +13,7 @@ use crate::error::{Context, Result, bail};
 use mes_env::{Env, RandomInputs, SelectObs};
 use mes_nn::seeded_rng;
 use mes_sac::{CloneConfig, Trainer};
+use mes_sim::dual_arm::{DualArmEnv, DualArmTask};
 use mes_sim::{BaselineTrot, QuadrupedEnv, TrotConfig};
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
@@ -20,14 +21,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::run_config::RunConfig;
 
-/// The scripted controllers that can demonstrate.
-pub const CONTROLLERS: [&str; 1] = ["baseline_trot"];
+/// The scripted controllers that can demonstrate, and the env each drives.
+pub const CONTROLLERS: [(&str, &str); 2] = [("baseline_trot", "quadruped"), ("baseline_pusher", "dual_arm")];
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WarmStart {
     /// Which controller demonstrates: `baseline_trot` ([`BaselineTrot`] with
-    /// its default gait).
+    /// its default gait) on the quadruped, `baseline_pusher` (the dual-arm
+    /// baseline's tilt, `DualArmEnv::scripted_action`) on the pregrasp task.
     pub controller: String,
     /// Demonstration episodes (each as long as the run's env episodes).
     pub episodes: usize,
@@ -42,21 +44,31 @@ pub struct WarmStart {
 
 impl WarmStart {
     pub fn validate(&self, config: &RunConfig) -> Result<()> {
-        if !CONTROLLERS.contains(&self.controller.as_str()) {
+        let Some(&(_, env)) = CONTROLLERS.iter().find(|(c, _)| *c == self.controller) else {
             bail!(
                 "field `warm_start.controller` = {:?}: unknown controller; known: {}",
                 self.controller,
-                CONTROLLERS.join(", ")
+                CONTROLLERS.map(|(c, _)| c).join(", ")
             );
+        };
+        if config.env.name != env {
+            bail!(
+                "field `warm_start.controller` = {:?}: it drives the {env} env, not {:?}",
+                self.controller,
+                config.env.name
+            );
+        }
+        if self.controller == "baseline_pusher" {
+            let task = config.env.dual_arm.as_ref().map(|d| d.task);
+            if task != Some(DualArmTask::Pregrasp) {
+                bail!("field `warm_start.controller` = \"baseline_pusher\": it demonstrates the pregrasp task only");
+            }
         }
         if self.episodes == 0 || self.episodes > 10_000 {
             bail!("field `warm_start.episodes` = {}: must be in [1, 10000]", self.episodes);
         }
         if !(self.action_noise.is_finite() && (0.0..=1.0).contains(&self.action_noise)) {
             bail!("field `warm_start.action_noise` = {}: must be in [0, 1]", self.action_noise);
-        }
-        if config.env.name != "quadruped" {
-            bail!("field `warm_start`: the controllers drive the quadruped env, not {:?}", config.env.name);
         }
         if let Some(c) = &self.clone {
             c.validate()?;
@@ -88,15 +100,46 @@ pub fn warm_start(
     trainer: &mut Trainer,
     clone_actor: bool,
 ) -> Result<WarmStartReport> {
-    let quad = config.env.quadruped()?;
     let k = config.env.random_inputs;
+    if ws.controller == "baseline_pusher" {
+        let arm = config.env.dual_arm()?;
+        // The env's scripted partner starts afresh at each reset.
+        let act = |e: &mut DualArmEnv| e.scripted_action().expect("validate: the pregrasp task");
+        return match (&config.env.select, k) {
+            (None, 0) => demonstrate(config, ws, trainer, clone_actor, arm, |e, _| act(e)),
+            (None, _) => {
+                let env = RandomInputs::new(arm, k)?;
+                demonstrate(config, ws, trainer, clone_actor, env, |e, _| act(e.inner_mut()))
+            }
+            (Some(vars), 0) => {
+                let env = SelectObs::new(arm, vars)?;
+                demonstrate(config, ws, trainer, clone_actor, env, |e, _| act(e.inner_mut()))
+            }
+            (Some(vars), _) => {
+                let env = SelectObs::new(RandomInputs::new(arm, k)?, vars)?;
+                demonstrate(config, ws, trainer, clone_actor, env, |e, _| act(e.inner_mut().inner_mut()))
+            }
+        };
+    }
+    let quad = config.env.quadruped()?;
+    let mut controller = BaselineTrot::new(quad.model(), TrotConfig::default())?;
+    let mut trot = |q: &QuadrupedEnv, first: bool| {
+        if first {
+            controller.reset();
+        }
+        controller.act(q)
+    };
     match (&config.env.select, k) {
-        (None, 0) => demonstrate(config, ws, trainer, clone_actor, quad, |e| e),
-        (None, _) => demonstrate(config, ws, trainer, clone_actor, RandomInputs::new(quad, k)?, |e| e.inner()),
-        (Some(vars), 0) => demonstrate(config, ws, trainer, clone_actor, SelectObs::new(quad, vars)?, |e| e.inner()),
+        (None, 0) => demonstrate(config, ws, trainer, clone_actor, quad, |e, f| trot(e, f)),
+        (None, _) => {
+            demonstrate(config, ws, trainer, clone_actor, RandomInputs::new(quad, k)?, |e, f| trot(e.inner(), f))
+        }
+        (Some(vars), 0) => {
+            demonstrate(config, ws, trainer, clone_actor, SelectObs::new(quad, vars)?, |e, f| trot(e.inner(), f))
+        }
         (Some(vars), _) => {
             let env = SelectObs::new(RandomInputs::new(quad, k)?, vars)?;
-            demonstrate(config, ws, trainer, clone_actor, env, |e| e.inner().inner())
+            demonstrate(config, ws, trainer, clone_actor, env, |e, f| trot(e.inner().inner(), f))
         }
     }
 }
@@ -107,10 +150,9 @@ fn demonstrate<E: Env>(
     trainer: &mut Trainer,
     clone_actor: bool,
     mut env: E,
-    quad: fn(&E) -> &QuadrupedEnv,
+    mut act: impl FnMut(&mut E, bool) -> Vec<f32>,
 ) -> Result<WarmStartReport> {
     env.begin_epoch(0);
-    let mut controller = BaselineTrot::new(quad(&env).model(), TrotConfig::default())?;
     // Streams apart from training's and evaluation's episode seeds.
     let mut rng = seeded_rng(config.train.seed ^ 0x5741_524D_5354_4152);
     let (mut obs_rows, mut labels) = (Vec::new(), Vec::new());
@@ -118,9 +160,9 @@ fn demonstrate<E: Env>(
     for episode in 0..ws.episodes {
         let noise = ws.action_noise * rng.random_range(0.0..=1.0);
         let mut obs = env.reset(Some(rng.random()));
-        controller.reset();
+        let mut first = true;
         loop {
-            let label = controller.act(quad(&env));
+            let label = act(&mut env, std::mem::take(&mut first));
             let executed: Vec<f32> = label
                 .iter()
                 .map(|a| {
@@ -157,4 +199,31 @@ fn demonstrate<E: Env>(
         demo_falls: falls,
         clone_losses,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::Path;
+
+    use crate::run_config::RunConfig;
+
+    fn with_warm_start(env: &str, controller: &str) -> String {
+        format!("{env}\n[warm_start]\ncontroller = \"{controller}\"\nepisodes = 2\naction_noise = 0.05\n")
+    }
+
+    #[test]
+    fn a_controller_demonstrates_only_its_own_env_and_task() {
+        let p = Path::new("x.toml");
+        let pendulum = "[env]\nname = \"pendulum\"";
+        let err = RunConfig::parse(&with_warm_start(pendulum, "baseline_pusher"), p).unwrap_err().to_string();
+        assert!(err.contains("warm_start.controller") && err.contains("dual_arm"), "{err}");
+        let err = RunConfig::parse(&with_warm_start(pendulum, "baseline_grasp"), p).unwrap_err().to_string();
+        assert!(err.contains("baseline_grasp") && err.contains("baseline_trot, baseline_pusher"), "{err}");
+        let grasp =
+            "[env]\nname = \"dual_arm\"\n[env.dual_arm]\ntask = \"grasp\"\nreward = \"configs/rewards/grasp.toml\"";
+        let err = RunConfig::parse(&with_warm_start(grasp, "baseline_pusher"), p).unwrap_err().to_string();
+        assert!(err.contains("pregrasp task only"), "{err}");
+        let pregrasp = grasp.replace("\"grasp\"", "\"pregrasp\"").replace("grasp.toml", "pregrasp.toml");
+        RunConfig::parse(&with_warm_start(&pregrasp, "baseline_pusher"), p).unwrap();
+    }
 }

@@ -302,6 +302,22 @@ impl DualArmEnv {
     }
 
     /// The measured tool poses in action units (`q_t` of eq. 5).
+    /// The scripted controller's next action for this task, in action units
+    /// (for demonstrations): on the pregrasp task the baseline's tilt
+    /// (`BaselineDualArm::pusher_target`). The other tasks have none: `None`.
+    pub fn scripted_action(&mut self) -> Option<Vec<f32>> {
+        if self.config.task != DualArmTask::Pregrasp {
+            return None;
+        }
+        let pose = self.partner.pusher_target(&self.cell);
+        let mut out = vec![0.0f32; 6];
+        action_from_pose(&self.nominal[0], &pose, &self.config, &mut out);
+        for a in &mut out {
+            *a = a.clamp(-1.0, 1.0);
+        }
+        Some(out)
+    }
+
     fn pose_in_action_units(&self) -> Vec<f32> {
         let tools = &self.tools;
         let mut out = vec![0.0f32; self.config.task.action_dim()];

@@ -224,3 +224,26 @@ fn a_cell_whose_draws_leave_the_valid_ranges_is_an_error_not_a_panic() {
     e.reset(Some(0));
     assert!(!e.step(&[0.0; 6]).info.unstable);
 }
+
+#[test]
+fn the_scripted_tilt_demonstrates_the_pregrasp_task_only() {
+    let mut e =
+        DualArmEnv::new(DualArmConfig { episode_s: 6.0, ..DualArmConfig::new(DualArmTask::Pregrasp, root()) }).unwrap();
+    // (8 of the 9 draws of seeds 0-8 pass 45 deg; seed 3 stops at 39.)
+    e.reset(Some(0));
+    let first = e.scripted_action().unwrap();
+    assert_eq!(first.len(), 6);
+    // Stepping with the scripted actions tilts the box past 45 deg in 6 s.
+    let mut pitch = 0.0f64;
+    for _ in 0..150 {
+        let a = e.scripted_action().unwrap();
+        assert!(a.iter().all(|v| v.abs() <= 1.0));
+        let st = e.step(&a);
+        pitch = pitch.max(e.cell().object_pitch().to_degrees());
+        if st.terminated || st.truncated {
+            break;
+        }
+    }
+    assert!(pitch > 45.0, "{pitch}");
+    assert!(env(DualArmTask::Grasp).scripted_action().is_none());
+}
