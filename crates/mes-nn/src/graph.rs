@@ -161,18 +161,47 @@ impl<'a, T: Scalar> Graph<'a, T> {
 
     /// Reverse-mode sweep from a `1 x 1` loss, filling [`Graph::grad`].
     pub fn backward(&mut self, loss: Var) -> Result<(), NnError> {
-        let shape = self.values[loss.0].shape();
-        if shape != (1, 1) {
-            return Err(NnError::Shape(format!("backward needs a 1x1 loss, got {}x{}", shape.0, shape.1)));
+        self.backward_seeded(Some(loss), &[])
+    }
+
+    /// [`Graph::backward`] of `loss + sum_i sum(v_i * G_i)` over the
+    /// `(v_i, G_i)` of `seeds` (`loss` optional), without recording those
+    /// terms: each `v_i` starts the sweep with the gradient `0 + G_i`, the
+    /// bits the recorded terms' backward gives it. A tape that continues
+    /// another tape's backward pass takes the gradients reaching its cut
+    /// nodes this way; recorded, each term cost a product, a sequential sum
+    /// and two broadcasting passes over its node (256 x 256 in SAC's update).
+    pub fn backward_seeded(&mut self, loss: Option<Var>, seeds: &[(Var, &Tensor<T>)]) -> Result<(), NnError> {
+        if let Some(loss) = loss {
+            let shape = self.values[loss.0].shape();
+            if shape != (1, 1) {
+                return Err(NnError::Shape(format!("backward needs a 1x1 loss, got {}x{}", shape.0, shape.1)));
+            }
+        }
+        for &(v, seed) in seeds {
+            let want = self.values[v.0].shape();
+            if seed.shape() != want {
+                return Err(NnError::Shape(format!("backward seed {:?} for a node of {want:?}", seed.shape())));
+            }
         }
         for g in std::mem::take(&mut self.grads).into_iter().flatten() {
             self.pool.recycle(g);
         }
         self.grads = (0..self.values.len()).map(|_| None).collect();
-        let mut seed = self.pool.zeros(1, 1);
-        seed.data_mut()[0] = T::ONE;
-        self.grads[loss.0] = Some(seed);
-        for i in (0..=loss.0).rev() {
+        if let Some(loss) = loss {
+            let mut seed = self.pool.zeros(1, 1);
+            seed.data_mut()[0] = T::ONE;
+            self.grads[loss.0] = Some(seed);
+        }
+        for &(v, given) in seeds {
+            let (rows, cols) = given.shape();
+            let slot = self.grads[v.0].get_or_insert_with(|| self.pool.zeros(rows, cols));
+            for (s, &x) in slot.data_mut().iter_mut().zip(given.data()) {
+                *s += x;
+            }
+        }
+        let Some(last) = seeds.iter().map(|(v, _)| v.0).chain(loss.map(|l| l.0)).max() else { return Ok(()) };
+        for i in (0..=last).rev() {
             if !self.needs_grad[i] || matches!(self.ops[i], Op::Leaf) {
                 continue;
             }
@@ -292,5 +321,41 @@ mod tests {
         let dirty = run(poisoned);
         assert_eq!(clean, dirty);
         assert!(clean.1.iter().all(Tensor::is_finite));
+    }
+
+    /// Seeding `G` at a node gives the bits of recording `sum(z * G)` and
+    /// adding it to the loss, with or without a loss of its own.
+    #[test]
+    fn seeded_gradients_match_the_recorded_terms() {
+        let x: Tensor<f32> = uniform(6, 4, -1.0, 1.0, &mut seeded_rng(5));
+        let w: Tensor<f32> = uniform(4, 3, -1.0, 1.0, &mut seeded_rng(6));
+        let mut seed: Tensor<f32> = uniform(6, 3, -1.0, 1.0, &mut seeded_rng(7));
+        seed.data_mut()[0] = -0.0;
+        for with_loss in [false, true] {
+            let tape = |seeded: bool| {
+                let mut g = Graph::new();
+                let (xv, wv) = (g.param(&x), g.param(&w));
+                let z = g.matmul(xv, wv);
+                let h = g.tanh(z);
+                let loss = with_loss.then(|| {
+                    let sq = g.square(h);
+                    g.mean(sq)
+                });
+                if seeded {
+                    g.backward_seeded(loss, &[(z, &seed)]).unwrap();
+                } else {
+                    let s = g.constant(&seed);
+                    let term = g.mul(z, s);
+                    let mut total = g.sum(term);
+                    if let Some(l) = loss {
+                        total = g.add(l, total);
+                    }
+                    g.backward(total).unwrap();
+                }
+                let grads = g.take_grads(&[xv, wv]);
+                grads.iter().flat_map(|t| t.data().iter().map(|v| v.to_bits())).collect::<Vec<_>>()
+            };
+            assert_eq!(tape(true), tape(false), "with a loss: {with_loss}");
+        }
     }
 }

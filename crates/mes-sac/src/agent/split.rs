@@ -3,11 +3,9 @@
 //! [`mes_nn::join`], and repeats the one-thread tape's operations in the
 //! same order, so every value and gradient is bit-identical to it.
 //!
-//! A tape that continues another one's backward pass takes the gradient
-//! `G` that reached a cut node `z` as the extra loss term `sum(z * G)`,
-//! whose backward gives `z` exactly `G` (times one).
-
-use std::cell::OnceCell;
+//! A tape that continues another one's backward pass seeds the gradient
+//! `G` that reached a cut node `z` into its sweep ([`Graph::backward_seeded`]),
+//! as the extra loss term `sum(z * G)` would, without recording the term.
 
 use mes_nn::{Graph, Mlp, Module, Network, Tensor, TensorPool, Var};
 
@@ -86,11 +84,10 @@ impl<'a> Branch<'a> {
 
     /// The gradient at `z` given `d_out`, the gradient at the output.
     fn backward(mut self, pool: &mut TensorPool, d_out: Tensor) -> Result<Tensor, SacError> {
-        let d = self.g.input(d_out);
-        let term = self.g.mul(self.out, d);
-        let loss = self.g.sum(term);
-        let result = self.g.backward(loss).map(|()| self.g.take_grads(&[self.z]).remove(0));
+        let result =
+            self.g.backward_seeded(None, &[(self.out, &d_out)]).map(|()| self.g.take_grads(&[self.z]).remove(0));
         *pool = self.g.into_pool();
+        pool.recycle(d_out);
         Ok(result?)
     }
 }
@@ -108,11 +105,6 @@ pub(super) fn policy_grads(
     batch: &Batch,
     args: PolicyArgs<'_>,
 ) -> Result<PolicyOut, SacError> {
-    // The gradients at z come from the branch tapes' pools; the actor's
-    // tape borrows them, so they go back where they came from afterwards
-    // (handed over, they would pile up in `pool` and be missing from the
-    // branch pools on every update).
-    let gz_store = OnceCell::new();
     let mut g = Graph::with_pool(std::mem::take(pool));
     let pa = g.params(actor.params());
     let x = g.constant(&batch.obs);
@@ -133,20 +125,12 @@ pub(super) fn policy_grads(
 
     let q = g.input(q_min);
     let pl = policy_tail(&mut g, &s, q, &inputs);
-    let mut total = pl.loss;
-    let (gz1, gz2) = gz_store.get_or_init(|| (gz1, gz2));
-    for (z, gz) in [(z1, gz1), (z2, gz2)] {
-        let gz = g.constant(gz);
-        let term = g.mul(z, gz);
-        let term = g.sum(term);
-        total = g.add(total, term);
-    }
-    let result = g.backward(total).map(|()| g.take_grads(&pa));
+    let result = g.backward_seeded(Some(pl.loss), &[(z1, &gz1), (z2, &gz2)]).map(|()| g.take_grads(&pa));
     *pool = g.into_pool();
-    if let Some((gz1, gz2)) = gz_store.into_inner() {
-        pool_a.recycle(gz1);
-        pool_b.recycle(gz2);
-    }
+    // The gradients at z came from the branch pools: back there, or they
+    // would pile up in `pool` and be missing from the branch pools.
+    pool_a.recycle(gz1);
+    pool_b.recycle(gz2);
     Ok(PolicyOut { grads: result?, ..tail })
 }
 
