@@ -56,10 +56,37 @@ pub struct AdamState<T = f32> {
     pub v: Vec<Tensor<T>>,
 }
 
-/// Adam over a fixed list of parameters (a [`crate::Module`]'s `params()`).
-/// Parameter tensors at least this long are updated in two halves on the
-/// two lanes of [`crate::join`] when the thread count is above one.
+/// Steps over at least this many parameters run on the two lanes of
+/// [`crate::join`] when the thread count is above one.
 const SPLIT_MIN_LEN: usize = 8192;
+
+/// The most gradients whose norm [`norm_on_two_lanes`] takes (on the stack).
+const MAX_LANE_TENSORS: usize = 64;
+
+/// The sum of the gradients' `sum_squares`, the tensors cut into two runs
+/// of about equal length whose sums run on the two lanes; the same bits as
+/// summing on one thread (each tensor's sum is whole, then all are added
+/// in order). `None` where it is not worth a fork or there are too many.
+fn norm_on_two_lanes<T: Scalar>(grads: &[Tensor<T>]) -> Option<f64> {
+    let n = grads.len();
+    let total: usize = grads.iter().map(Tensor::len).sum();
+    if !(2..=MAX_LANE_TENSORS).contains(&n) || total < SPLIT_MIN_LEN {
+        return None;
+    }
+    let k = crate::fork::half_of(grads.iter().map(Tensor::len)).0.clamp(1, n - 1);
+    let mut sums = [0.0f64; MAX_LANE_TENSORS];
+    let (s0, s1) = sums[..n].split_at_mut(k);
+    let fill = |s: &mut [f64], g: &[Tensor<T>]| s.iter_mut().zip(g).for_each(|(s, g)| *s = g.sum_squares());
+    crate::join(|| fill(s0, &grads[..k]), || fill(s1, &grads[k..]));
+    Some(sums[..n].iter().sum::<f64>())
+}
+
+/// The first element and the rest of a slice that holds one at least.
+fn split_first<X>(xs: &mut [X]) -> (&mut X, &mut [X]) {
+    xs.split_first_mut().expect("a cut falls inside the list")
+}
+
+/// Adam over a fixed list of parameters (a [`crate::Module`]'s `params()`).
 
 #[derive(Clone, Debug)]
 pub struct Adam<T = f32> {
@@ -107,7 +134,7 @@ impl<T: Scalar> Adam<T> {
     /// one then takes a microcode assist (a bf16 update measured 1.45x
     /// slower after 1500 updates on one batch). f32 keeps gradual underflow
     /// and its bits.
-    pub fn step(&mut self, params: Vec<&mut Tensor<T>>, grads: &[Tensor<T>]) -> Result<f64, NnError> {
+    pub fn step(&mut self, mut params: Vec<&mut Tensor<T>>, grads: &[Tensor<T>]) -> Result<f64, NnError> {
         if params.len() != grads.len() || params.len() != self.state.m.len() {
             return Err(NnError::Shape(format!(
                 "Adam::step: {} params, {} grads, {} moments",
@@ -116,7 +143,9 @@ impl<T: Scalar> Adam<T> {
                 self.state.m.len()
             )));
         }
-        let norm = grads.iter().map(Tensor::sum_squares).sum::<f64>().sqrt();
+        let parallel = crate::threads() > 1;
+        let norm = if parallel { norm_on_two_lanes(grads) } else { None };
+        let norm = norm.unwrap_or_else(|| grads.iter().map(Tensor::sum_squares).sum::<f64>()).sqrt();
         if !norm.is_finite() {
             let name = grads.iter().position(|g| !g.is_finite()).map_or("?".into(), |i| format!("gradient {i}"));
             return Err(NnError::NonFinite { name });
@@ -142,19 +171,37 @@ impl<T: Scalar> Adam<T> {
         let bias2_sqrt = T::from_f64((1.0 - c.beta2.powi(t)).sqrt());
         let (b1, b2, eps, clip) = (T::from_f64(c.beta1), T::from_f64(c.beta2), T::from_f64(c.eps), T::from_f64(clip));
         let c = [clip, b1, b2, step_size, bias2_sqrt, eps];
-        let parallel = crate::threads() > 1;
         let flush = crate::precision() == crate::Precision::Bf16;
-        for (i, p) in params.into_iter().enumerate() {
-            let (p, g) = (p.data_mut(), grads[i].data());
-            let (m, v) = (self.state.m[i].data_mut(), self.state.v[i].data_mut());
-            if parallel && p.len() >= SPLIT_MIN_LEN {
-                // Element-wise, so halves on two lanes give the same bits.
-                let h = p.len() / 32 * 16;
-                let ((p0, p1), (g0, g1)) = (p.split_at_mut(h), g.split_at(h));
-                let ((m0, m1), (v0, v1)) = (m.split_at_mut(h), v.split_at_mut(h));
-                crate::join(|| T::adam_update(p0, g0, m0, v0, c, flush), || T::adam_update(p1, g1, m1, v1, c, flush));
-            } else {
-                T::adam_update(p, g, m, v, c, flush);
+        let (m, v) = (&mut self.state.m, &mut self.state.v);
+        let total: usize = grads.iter().map(Tensor::len).sum();
+        if parallel && total >= SPLIT_MIN_LEN {
+            // Element-wise, so any cut gives the same bits: the first half
+            // of all elements on this lane, the rest on the other (one fork
+            // for the whole step, small tensors included).
+            let (k, at) = crate::fork::half_of(grads.iter().map(Tensor::len));
+            let (p0, p1) = params.split_at_mut(k);
+            let ((m0, m1), (v0, v1)) = (m.split_at_mut(k), v.split_at_mut(k));
+            let (g0, g1) = grads.split_at(k);
+            let ((pk, p1), (mk, m1), (vk, v1)) = (split_first(p1), split_first(m1), split_first(v1));
+            let ((pk, pk1), (gk, gk1)) = (pk.data_mut().split_at_mut(at), g1[0].data().split_at(at));
+            let ((mk, mk1), (vk, vk1)) = (mk.data_mut().split_at_mut(at), vk.data_mut().split_at_mut(at));
+            let g1 = &g1[1..];
+            let first = || {
+                for i in 0..k {
+                    T::adam_update(p0[i].data_mut(), g0[i].data(), m0[i].data_mut(), v0[i].data_mut(), c, flush);
+                }
+                T::adam_update(pk, gk, mk, vk, c, flush);
+            };
+            let second = || {
+                T::adam_update(pk1, gk1, mk1, vk1, c, flush);
+                for i in 0..p1.len() {
+                    T::adam_update(p1[i].data_mut(), g1[i].data(), m1[i].data_mut(), v1[i].data_mut(), c, flush);
+                }
+            };
+            crate::join(first, second);
+        } else {
+            for (i, p) in params.iter_mut().enumerate() {
+                T::adam_update(p.data_mut(), grads[i].data(), m[i].data_mut(), v[i].data_mut(), c, flush);
             }
         }
         Ok(norm)

@@ -203,9 +203,36 @@ where
     (ra, rb)
 }
 
+/// Where to cut a run of pieces of these lengths in two for the two lanes
+/// of an element-wise pass: piece `k` at element `at`, `at` a multiple of
+/// 16 (one AVX-512 register of f32; it may be 0 or the piece's length), so
+/// that about half of all elements come before the cut.
+pub(crate) fn half_of(lens: impl IntoIterator<Item = usize> + Clone) -> (usize, usize) {
+    let total: usize = lens.clone().into_iter().sum();
+    let mut left = total / 32 * 16;
+    let mut last = (0, 0);
+    for (k, len) in lens.into_iter().enumerate() {
+        if left <= len {
+            return (k, left);
+        }
+        left -= len;
+        last = (k, len);
+    }
+    last
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_half_cut_falls_in_the_piece_that_holds_the_middle() {
+        assert_eq!(half_of([100usize]), (0, 48));
+        assert_eq!(half_of([10usize, 20, 100]), (2, 34));
+        assert_eq!(half_of([64usize, 64]), (0, 64));
+        assert_eq!(half_of([15360usize, 256, 65536, 256, 256, 1, 15360, 256, 65536, 256, 256, 1]), (6, 0));
+        assert_eq!(half_of(Vec::<usize>::new()), (0, 0));
+    }
 
     #[test]
     fn both_results_come_back_in_order() {

@@ -37,30 +37,41 @@ pub trait Network<T: Scalar>: Module<T> {
 /// If the two networks' parameters differ in number or shape.
 pub fn polyak_update<T: Scalar, M: Module<T>>(target: &mut M, source: &M, tau: T) {
     let src = source.params();
-    let dst = target.params_mut();
+    let mut dst = target.params_mut();
     assert_eq!(src.len(), dst.len(), "polyak_update: parameter lists differ");
+    for (d, s) in dst.iter().zip(&src) {
+        assert_eq!(d.shape(), s.shape(), "polyak_update: shapes differ");
+    }
     let keep = T::ONE - tau;
     let blend = |d: &mut [T], s: &[T]| {
         for (di, &si) in d.iter_mut().zip(s) {
             *di = keep * *di + tau * si;
         }
     };
-    let parallel = crate::threads() > 1;
-    for (d, s) in dst.into_iter().zip(src) {
-        assert_eq!(d.shape(), s.shape(), "polyak_update: shapes differ");
-        let (d, s) = (d.data_mut(), s.data());
-        if parallel && d.len() >= POLYAK_SPLIT_MIN_LEN {
-            // Element-wise, so halves on two lanes give the same bits.
-            let h = d.len() / 32 * 16;
-            let ((d0, d1), (s0, s1)) = (d.split_at_mut(h), s.split_at(h));
-            crate::join(|| blend(d0, s0), || blend(d1, s1));
-        } else {
-            blend(d, s);
-        }
+    let lens = src.iter().map(|s| s.len());
+    if crate::threads() > 1 && lens.clone().sum::<usize>() >= POLYAK_SPLIT_MIN_LEN {
+        // Element-wise, so any cut gives the same bits: the first half of
+        // all elements on this lane, the rest on the other, in one fork.
+        let (k, at) = crate::fork::half_of(lens);
+        let ((d0, d1), (s0, s1)) = (dst.split_at_mut(k), src.split_at(k));
+        let (dk, d1) = d1.split_first_mut().expect("a cut falls inside the list");
+        let ((dk, dk1), (sk, sk1)) = (dk.data_mut().split_at_mut(at), s1[0].data().split_at(at));
+        crate::join(
+            || {
+                d0.iter_mut().zip(s0).for_each(|(d, s)| blend(d.data_mut(), s.data()));
+                blend(dk, sk);
+            },
+            || {
+                blend(dk1, sk1);
+                d1.iter_mut().zip(&s1[1..]).for_each(|(d, s)| blend(d.data_mut(), s.data()));
+            },
+        );
+    } else {
+        dst.iter_mut().zip(&src).for_each(|(d, s)| blend(d.data_mut(), s.data()));
     }
 }
 
-/// Tensors at least this long are blended in two halves on two lanes.
+/// Networks with at least this many parameters are blended on two lanes.
 const POLYAK_SPLIT_MIN_LEN: usize = 8192;
 
 #[cfg(test)]
