@@ -230,7 +230,8 @@ mod tests {
         assert_eq!(half_of([100usize]), (0, 48));
         assert_eq!(half_of([10usize, 20, 100]), (2, 34));
         assert_eq!(half_of([64usize, 64]), (0, 64));
-        assert_eq!(half_of([15360usize, 256, 65536, 256, 256, 1, 15360, 256, 65536, 256, 256, 1]), (6, 0));
+        // The twin critics: the cut ends Q1's last weight, a multiple of 16 short of the middle.
+        assert_eq!(half_of([15360usize, 256, 65536, 256, 256, 1, 15360, 256, 65536, 256, 256, 1]), (4, 256));
         assert_eq!(half_of(Vec::<usize>::new()), (0, 0));
     }
 
