@@ -9,6 +9,7 @@ use rand_distr::{Distribution, StandardNormal};
 
 mod split;
 mod tapes;
+mod twin_q;
 
 use crate::policy::{PolicyNet, PolicyWorkspace, forward_one};
 use crate::replay::Batch;
@@ -82,6 +83,9 @@ pub struct Sac {
     /// [`mes_nn::set_threads`] elsewhere does not change a running agent.
     pub(crate) threads: usize,
     pool: TensorPool,
+    /// Buffers of the two-thread update's target tape, which lives beside
+    /// the policy tape (see `twin_q.rs`).
+    next_pool: TensorPool,
     /// Buffers of the tapes that run beside the main one.
     side: [TensorPool; 2],
     ws: PolicyWorkspace,
@@ -166,6 +170,7 @@ impl Sac {
             updates: 0,
             threads: mes_nn::threads(),
             pool: TensorPool::new(),
+            next_pool: TensorPool::new(),
             side: [TensorPool::new(), TensorPool::new()],
             ws,
             raw,
@@ -486,33 +491,20 @@ impl Sac {
                 let record = trace.as_deref_mut().map(|t| &mut t.value_grads);
                 value_step(&mut self.pool, (v, v_opt), &batch.obs, &out.soft_v, update, record)?
             };
+        } else if parallel {
+            self.twin_q_on_two_lanes(batch, (args, eps_next), frozen, &mut stats)?;
         } else {
             // The twin-Q variant updates the critics first, as stable-baselines3 does.
             let targets = self.q_targets.as_ref().expect("twin-Q variant");
             let next_args = PolicyArgs { eps: eps_next, ..args };
-            let next_value = if parallel {
-                split::soft_q_of(&mut self.pool, &mut self.side, &self.actor, targets, &batch.next_obs, next_args)
-            } else {
-                soft_q_of(&mut self.pool, &self.actor, targets, &batch.next_obs, next_args)
-            };
+            let next_value = soft_q_of(&mut self.pool, &self.actor, targets, &batch.next_obs, next_args);
             let y = bootstrap(batch, self.config.gamma as f32, &next_value);
             if let Some(t) = trace.as_deref_mut() {
                 t.q_target = y.clone();
             }
-            let qs = (&self.q1, &self.q2);
-            let critic = if parallel {
-                split::critic_grads(&mut self.side, qs, batch, &y)
-            } else {
-                critic_grads(&mut self.pool, qs, batch, &y)
-            };
-            let home = if parallel { Home::PerCritic } else { Home::Main };
-            stats.q_loss = self.critic_apply(critic, home, trace.as_deref_mut())?;
-            let qs = (&self.q1, &self.q2);
-            let mut out = if parallel {
-                split::policy_grads(&mut self.pool, &mut self.side, &self.actor, qs, batch, args)?
-            } else {
-                policy_grads(&mut self.pool, &self.actor, qs, batch, args)?
-            };
+            let critic = critic_grads(&mut self.pool, (&self.q1, &self.q2), batch, &y);
+            stats.q_loss = self.critic_apply(critic, Home::Main, trace.as_deref_mut())?;
+            let mut out = policy_grads(&mut self.pool, &self.actor, (&self.q1, &self.q2), batch, args)?;
             stats.pi_loss = out.record(&mut stats);
             if !frozen {
                 self.expert_gradients(&mut out.grads);
@@ -553,24 +545,32 @@ impl Sac {
         home: Home,
         trace: Option<&mut UpdateTrace>,
     ) -> Result<f64, SacError> {
-        let (loss, mut grads) = critic?;
-        finite("q_loss", loss, self.updates)?;
-        if let Some(t) = trace {
-            t.critic_grads.clone_from(&grads);
-        }
-        let params: Vec<&mut Tensor> = self.q1.params_mut().into_iter().chain(self.q2.params_mut()).collect();
-        self.q_opt.step(params, &grads)?;
+        let (loss, grads) = step_critics((&mut self.q1, &mut self.q2), &mut self.q_opt, critic, self.updates, trace)?;
         match home {
             Home::Main => give_back(&mut self.pool, grads),
             Home::SideB => give_back(&mut self.side[1], grads),
-            Home::PerCritic => {
-                let q2_grads = grads.split_off(self.q1.params().len());
-                give_back(&mut self.side[0], grads);
-                give_back(&mut self.side[1], q2_grads);
-            }
         }
         Ok(loss)
     }
+}
+
+/// Steps both critics with their gradients (checked finite); returns the
+/// loss and the gradients, for the caller to give back to their pools.
+fn step_critics(
+    (q1, q2): (&mut Mlp, &mut Mlp),
+    opt: &mut Adam,
+    critic: Result<(f64, Vec<Tensor>), SacError>,
+    update: u64,
+    trace: Option<&mut UpdateTrace>,
+) -> Result<(f64, Vec<Tensor>), SacError> {
+    let (loss, grads) = critic?;
+    finite("q_loss", loss, update)?;
+    if let Some(t) = trace {
+        t.critic_grads.clone_from(&grads);
+    }
+    let params: Vec<&mut Tensor> = q1.params_mut().into_iter().chain(q2.params_mut()).collect();
+    opt.step(params, &grads)?;
+    Ok((loss, grads))
 }
 
 /// The pool a batch of gradients was taken from.
@@ -579,8 +579,6 @@ enum Home {
     Main,
     /// The second side tape (the V variant's critic branch).
     SideB,
-    /// Q1's from the first side tape, Q2's from the second (twin-Q split).
-    PerCritic,
 }
 
 /// Returns gradient buffers to a pool once an optimiser has used them: the

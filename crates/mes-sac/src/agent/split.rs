@@ -11,33 +11,48 @@ use mes_nn::{Graph, Mlp, Module, Network, Tensor, TensorPool, Var};
 
 use super::tapes::value_of;
 use super::{PolicyArgs, PolicyOut, entropy_of, finite};
-use crate::losses::{critic_first, critic_rest, half_mse, policy_tail};
+use crate::losses::{PolicyInputs, critic_first, critic_rest, half_mse, policy_tail};
 use crate::policy::{PolicyNet, Sample, sample};
 use crate::{Batch, SacError};
 
-/// `super::soft_q_of` with the two target critics on two threads.
-pub(super) fn soft_q_of(
-    pool: &mut TensorPool,
-    [pool_a, pool_b]: &mut [TensorPool; 2],
-    actor: &PolicyNet,
-    (t1, t2): &(Mlp, Mlp),
-    obs: &Tensor,
-    args: PolicyArgs<'_>,
-) -> Tensor {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let pa = g.constants(actor.params());
-    let x = g.constant(obs);
-    let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
-    let sa = g.concat(&[x, s.action]);
-    let sa_value = g.value(sa);
-    let (q1, q2) = mes_nn::join(|| value_of(pool_a, t1, sa_value), || value_of(pool_b, t2, sa_value));
-    let (q1, q2) = (g.input(q1), g.input(q2));
-    let q = g.minimum(q1, q2);
-    let ent = g.scale(s.log_prob, args.alpha);
-    let soft = g.sub(q, ent);
-    let value = g.value(soft).clone();
-    *pool = g.into_pool();
-    value
+/// `super::soft_q_of` cut in two: [`NextSample::start`], the actor's
+/// sample at the next observations (run on one lane while the policy
+/// tape's sample runs on the other), and [`NextSample::finish`], the two
+/// target critics on two threads and the soft value.
+pub(super) struct NextSample<'a> {
+    g: Graph<'a>,
+    s: Sample,
+    sa: Var,
+}
+
+impl<'a> NextSample<'a> {
+    pub(super) fn start(pool: TensorPool, actor: &'a PolicyNet, obs: &'a Tensor, args: PolicyArgs<'_>) -> Self {
+        let mut g = Graph::with_pool(pool);
+        let pa = g.constants(actor.params());
+        let x = g.constant(obs);
+        let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
+        let sa = g.concat(&[x, s.action]);
+        Self { g, s, sa }
+    }
+
+    pub(super) fn finish(
+        self,
+        pool: &mut TensorPool,
+        [pool_a, pool_b]: &mut [TensorPool; 2],
+        (t1, t2): &(Mlp, Mlp),
+        args: PolicyArgs<'_>,
+    ) -> Tensor {
+        let Self { mut g, s, sa } = self;
+        let sa_value = g.value(sa);
+        let (q1, q2) = mes_nn::join(|| value_of(pool_a, t1, sa_value), || value_of(pool_b, t2, sa_value));
+        let (q1, q2) = (g.input(q1), g.input(q2));
+        let q = g.minimum(q1, q2);
+        let ent = g.scale(s.log_prob, args.alpha);
+        let soft = g.sub(q, ent);
+        let value = g.value(soft).clone();
+        *pool = g.into_pool();
+        value
+    }
 }
 
 /// One critic's half of eq. 8: its loss and gradients.
@@ -93,45 +108,65 @@ impl<'a> Branch<'a> {
 }
 
 /// `super::policy_grads` with the critics past their first layers on two
-/// threads. The actor's tape holds the sample, `sa` and both first layers,
-/// so the gradient reaching `sa` sums the critics' parts in the one-thread
-/// order; a small tape in between turns the critics' outputs into the loss
-/// and the gradients at those outputs.
-pub(super) fn policy_grads(
-    pool: &mut TensorPool,
-    [pool_a, pool_b]: &mut [TensorPool; 2],
-    actor: &PolicyNet,
-    (q1, q2): (&Mlp, &Mlp),
-    batch: &Batch,
-    args: PolicyArgs<'_>,
-) -> Result<PolicyOut, SacError> {
-    let mut g = Graph::with_pool(std::mem::take(pool));
-    let pa = g.params(actor.params());
-    let x = g.constant(&batch.obs);
-    let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
-    let inputs = args.inputs(&mut g, batch);
-    let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
-    let sa = g.concat(&[x, s.action]);
-    let (z1, z2) = (critic_first(&mut g, &p1, sa), critic_first(&mut g, &p2, sa));
+/// threads, cut in two: [`PolicyTape::start`] records the actor's sample
+/// and `sa` (it needs no critic, so it runs beside the target's sample,
+/// before the critics' step), [`PolicyTape::finish`] both critics' first
+/// layers, their rests on two threads and the backward pass. The actor's
+/// tape holds both first layers, so the gradient reaching `sa` sums the
+/// critics' parts in the one-thread order; a small tape in between turns
+/// the critics' outputs into the loss and the gradients at those outputs.
+/// The ops are the one-thread tape's in its order (only the leaves of the
+/// critics' weights come later), so the bits are its bits.
+pub(super) struct PolicyTape<'a, 't> {
+    g: Graph<'a>,
+    pa: Vec<Var>,
+    s: Sample,
+    sa: Var,
+    inputs: PolicyInputs<'t, f32>,
+}
 
-    let (gz1, gz2, q_min, tail) = {
-        let (zv1, zv2) = (g.value(z1), g.value(z2));
-        let (b1, b2) = mes_nn::join(|| Branch::forward(pool_a, q1, zv1), || Branch::forward(pool_b, q2, zv2));
-        let (d_out, q_min, tail) = loss_of_outputs(&g, &s, (b1.g.value(b1.out), b2.g.value(b2.out)), batch, args)?;
-        let [d1, d2] = d_out;
-        let (gz1, gz2) = mes_nn::join(|| b1.backward(pool_a, d1), || b2.backward(pool_b, d2));
-        (gz1?, gz2?, q_min, tail)
-    };
+impl<'a, 't> PolicyTape<'a, 't> {
+    pub(super) fn start(pool: TensorPool, actor: &'a PolicyNet, batch: &'a Batch, args: PolicyArgs<'t>) -> Self {
+        let mut g = Graph::with_pool(pool);
+        let pa = g.params(actor.params());
+        let x = g.constant(&batch.obs);
+        let inputs = args.inputs(&mut g, batch);
+        let s = sample(&mut g, actor, &pa, x, args.eps, args.log_std_bounds);
+        let sa = g.concat(&[x, s.action]);
+        Self { g, pa, s, sa, inputs }
+    }
 
-    let q = g.input(q_min);
-    let pl = policy_tail(&mut g, &s, q, &inputs);
-    let result = g.backward_seeded(Some(pl.loss), &[(z1, &gz1), (z2, &gz2)]).map(|()| g.take_grads(&pa));
-    *pool = g.into_pool();
-    // The gradients at z came from the branch pools: back there, or they
-    // would pile up in `pool` and be missing from the branch pools.
-    pool_a.recycle(gz1);
-    pool_b.recycle(gz2);
-    Ok(PolicyOut { grads: result?, ..tail })
+    pub(super) fn finish(
+        self,
+        pool: &mut TensorPool,
+        [pool_a, pool_b]: &mut [TensorPool; 2],
+        (q1, q2): (&'a Mlp, &'a Mlp),
+        batch: &Batch,
+        args: PolicyArgs<'_>,
+    ) -> Result<PolicyOut, SacError> {
+        let Self { mut g, pa, s, sa, inputs } = self;
+        let (p1, p2) = (g.constants(q1.params()), g.constants(q2.params()));
+        let (z1, z2) = (critic_first(&mut g, &p1, sa), critic_first(&mut g, &p2, sa));
+
+        let (gz1, gz2, q_min, tail) = {
+            let (zv1, zv2) = (g.value(z1), g.value(z2));
+            let (b1, b2) = mes_nn::join(|| Branch::forward(pool_a, q1, zv1), || Branch::forward(pool_b, q2, zv2));
+            let (d_out, q_min, tail) = loss_of_outputs(&g, &s, (b1.g.value(b1.out), b2.g.value(b2.out)), batch, args)?;
+            let [d1, d2] = d_out;
+            let (gz1, gz2) = mes_nn::join(|| b1.backward(pool_a, d1), || b2.backward(pool_b, d2));
+            (gz1?, gz2?, q_min, tail)
+        };
+
+        let q = g.input(q_min);
+        let pl = policy_tail(&mut g, &s, q, &inputs);
+        let result = g.backward_seeded(Some(pl.loss), &[(z1, &gz1), (z2, &gz2)]).map(|()| g.take_grads(&pa));
+        *pool = g.into_pool();
+        // The gradients at z came from the branch pools: back there, or they
+        // would pile up in `pool` and be missing from the branch pools.
+        pool_a.recycle(gz1);
+        pool_b.recycle(gz2);
+        Ok(PolicyOut { grads: result?, ..tail })
+    }
 }
 
 /// The policy loss from the critics' outputs `(q1, q2)`: the gradients at
