@@ -273,36 +273,6 @@ impl<'g, 'a, T: Scalar> Backprop<'g, 'a, T> {
         (self.grads[v.0].as_mut().expect("set above"), fresh)
     }
 
-    /// The accumulators of distinct nodes at once (`None` if two are the
-    /// same node), each as [`Backprop::slot_or_fresh`] or, where `zeroed`,
-    /// as [`Backprop::slot`] (zeros the first time), for rules that fill
-    /// them on two lanes.
-    pub(crate) fn slots<const N: usize>(
-        &mut self,
-        vars: [Var; N],
-        zeroed: [bool; N],
-    ) -> Option<[(&mut Tensor<T>, bool); N]> {
-        let idx = vars.map(|v| v.0);
-        if (0..N).any(|i| idx[..i].contains(&idx[i])) {
-            return None;
-        }
-        let mut fresh = [false; N];
-        for i in 0..N {
-            let (rows, cols) = self.values[idx[i]].shape();
-            if self.grads[idx[i]].is_none() {
-                let t = if zeroed[i] { self.pool.zeros(rows, cols) } else { self.pool.overwritten(rows, cols) };
-                self.grads[idx[i]] = Some(t);
-                fresh[i] = !zeroed[i];
-            }
-        }
-        let slots = self.grads.get_disjoint_mut(idx).ok()?;
-        let mut i = 0;
-        Some(slots.map(|s| {
-            i += 1;
-            (s.as_mut().expect("set above"), fresh[i - 1])
-        }))
-    }
-
     /// The gradient accumulator of `v` (zeros the first time), to add into.
     /// Input values stay readable meanwhile through [`Backprop::value`], whose
     /// borrow is of the tape, not of `self`.

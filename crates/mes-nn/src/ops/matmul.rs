@@ -70,62 +70,20 @@ pub(super) fn backward_linear_relu<T: Scalar>(
 
 /// `dx += g W^T`, `dW += x^T g`, `db += sum over rows of g`.
 pub(super) fn backward_linear<T: Scalar>(x: Var, w: Var, b: Var, g: &Tensor<T>, bp: &mut Backprop<'_, '_, T>) {
+    backward(x, w, g, bp);
     if bp.wants(b) {
-        if on_two_lanes(x, w, g, bp) {
-            let (precision, keep) = (bp.precision(), bp.keep(w));
-            let (xv, wv) = (bp.value(x), bp.value(w));
-            if let Some([(dx, dx_new), (dw, dw_new), (db, _)]) = bp.slots([x, w, b], [false, false, true]) {
-                crate::join(
-                    || matmul(dx, Operand::Plain(g), Operand::Transposed(wv), !dx_new, precision, keep),
-                    || {
-                        matmul(dw, Operand::Transposed(xv), Operand::Plain(g), !dw_new, precision, Keep::No);
-                        sum_rows_into(db.data_mut(), g);
-                    },
-                );
-                return;
+        let db = bp.slot(b).data_mut();
+        for r in 0..g.rows() {
+            for (d, &gi) in db.iter_mut().zip(g.row(r)) {
+                *d += gi;
             }
         }
-        backward(x, w, g, bp);
-        sum_rows_into(bp.slot(b).data_mut(), g);
-    } else {
-        backward(x, w, g, bp);
     }
-}
-
-/// `db += sum over the rows of g`, row by row.
-fn sum_rows_into<T: Scalar>(db: &mut [T], g: &Tensor<T>) {
-    for r in 0..g.rows() {
-        for (d, &gi) in db.iter_mut().zip(g.row(r)) {
-            *d += gi;
-        }
-    }
-}
-
-/// Whether a product's two gradients, `g b^T` and `a^T g` (the same
-/// multiply-adds each), are worth a lane each: with two threads, both
-/// wanted and each past [`crate::matmul::SPLIT_MIN_MACS`]. Whole products
-/// on two lanes instead of each in row halves: one fork instead of two,
-/// and the weight gradient packs `g` on its own lane rather than on the
-/// caller's before both halves (the same bits either way: a product's
-/// result does not depend on the thread it runs on).
-fn on_two_lanes<T: Scalar>(a: Var, b: Var, g: &Tensor<T>, bp: &Backprop<'_, '_, T>) -> bool {
-    let macs = g.len() * bp.value(a).cols();
-    crate::threads() > 1 && bp.wants(a) && bp.wants(b) && macs >= crate::matmul::SPLIT_MIN_MACS
 }
 
 /// `da += g * b^T`, `db += a^T * g`.
 pub(super) fn backward<T: Scalar>(a: Var, b: Var, g: &Tensor<T>, bp: &mut Backprop<'_, '_, T>) {
     let (av, bv, precision) = (bp.value(a), bp.value(b), bp.precision());
-    if on_two_lanes(a, b, g, bp) {
-        let keep = bp.keep(b);
-        if let Some([(da, da_new), (db, db_new)]) = bp.slots([a, b], [false, false]) {
-            crate::join(
-                || matmul(da, Operand::Plain(g), Operand::Transposed(bv), !da_new, precision, keep),
-                || matmul(db, Operand::Transposed(av), Operand::Plain(g), !db_new, precision, Keep::No),
-            );
-            return;
-        }
-    }
     if bp.wants(a) {
         let keep = bp.keep(b);
         let (slot, fresh) = bp.slot_or_fresh(a);
