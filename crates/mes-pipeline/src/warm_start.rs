@@ -10,7 +10,7 @@
 //! critics see the demonstrations' rewards from the first update.
 
 use crate::error::{Context, Result, bail};
-use mes_env::{Env, RandomInputs, SelectObs};
+use mes_env::{Catalogue, Env, RandomInputs, SelectObs};
 use mes_nn::seeded_rng;
 use mes_sac::{CloneConfig, Trainer};
 use mes_sim::dual_arm::{DualArmEnv, DualArmTask};
@@ -100,46 +100,46 @@ pub fn warm_start(
     trainer: &mut Trainer,
     clone_actor: bool,
 ) -> Result<WarmStartReport> {
-    let k = config.env.random_inputs;
     if ws.controller == "baseline_pusher" {
-        let arm = config.env.dual_arm()?;
         // The env's scripted partner starts afresh at each reset.
-        let act = |e: &mut DualArmEnv| e.scripted_action().expect("validate: the pregrasp task");
-        return match (&config.env.select, k) {
-            (None, 0) => demonstrate(config, ws, trainer, clone_actor, arm, |e, _| act(e)),
-            (None, _) => {
-                let env = RandomInputs::new(arm, k)?;
-                demonstrate(config, ws, trainer, clone_actor, env, |e, _| act(e.inner_mut()))
-            }
-            (Some(vars), 0) => {
-                let env = SelectObs::new(arm, vars)?;
-                demonstrate(config, ws, trainer, clone_actor, env, |e, _| act(e.inner_mut()))
-            }
-            (Some(vars), _) => {
-                let env = SelectObs::new(RandomInputs::new(arm, k)?, vars)?;
-                demonstrate(config, ws, trainer, clone_actor, env, |e, _| act(e.inner_mut().inner_mut()))
-            }
-        };
+        let act = |e: &mut DualArmEnv, _| e.scripted_action().expect("validate: the pregrasp task");
+        return wrapped(config, ws, trainer, clone_actor, config.env.dual_arm()?, act);
     }
     let quad = config.env.quadruped()?;
     let mut controller = BaselineTrot::new(quad.model(), TrotConfig::default())?;
-    let mut trot = |q: &QuadrupedEnv, first: bool| {
+    let trot = move |q: &mut QuadrupedEnv, first: bool| {
         if first {
             controller.reset();
         }
         controller.act(q)
     };
+    wrapped(config, ws, trainer, clone_actor, quad, trot)
+}
+
+/// Demonstrates on `env` inside the run's random inputs and selection;
+/// `act` reads the controller's action from the bare env inside them.
+fn wrapped<E: Env + Catalogue>(
+    config: &RunConfig,
+    ws: &WarmStart,
+    trainer: &mut Trainer,
+    clone_actor: bool,
+    env: E,
+    mut act: impl FnMut(&mut E, bool) -> Vec<f32>,
+) -> Result<WarmStartReport> {
+    let k = config.env.random_inputs;
     match (&config.env.select, k) {
-        (None, 0) => demonstrate(config, ws, trainer, clone_actor, quad, |e, f| trot(e, f)),
+        (None, 0) => demonstrate(config, ws, trainer, clone_actor, env, act),
         (None, _) => {
-            demonstrate(config, ws, trainer, clone_actor, RandomInputs::new(quad, k)?, |e, f| trot(e.inner(), f))
+            let env = RandomInputs::new(env, k)?;
+            demonstrate(config, ws, trainer, clone_actor, env, |e, f| act(e.inner_mut(), f))
         }
         (Some(vars), 0) => {
-            demonstrate(config, ws, trainer, clone_actor, SelectObs::new(quad, vars)?, |e, f| trot(e.inner(), f))
+            let env = SelectObs::new(env, vars)?;
+            demonstrate(config, ws, trainer, clone_actor, env, |e, f| act(e.inner_mut(), f))
         }
         (Some(vars), _) => {
-            let env = SelectObs::new(RandomInputs::new(quad, k)?, vars)?;
-            demonstrate(config, ws, trainer, clone_actor, env, |e, f| trot(e.inner().inner(), f))
+            let env = SelectObs::new(RandomInputs::new(env, k)?, vars)?;
+            demonstrate(config, ws, trainer, clone_actor, env, |e, f| act(e.inner_mut().inner_mut(), f))
         }
     }
 }

@@ -40,13 +40,10 @@ pub struct BaselineConfig {
     /// off-centre push of 2 or 4 cm turns the box along the wall and tilts
     /// 5 of 21 cells, against 11 from the centre).
     pub push_x: f64,
-    /// The pusher's rod leans from vertical: about the world's y axis
-    /// (`pusher_lean`, rad, positive towards its own base; -0.3 tilts 21 of
-    /// 21 cells past 45 deg where a vertical rod tilts 11) and about x
-    /// (`pusher_tip`, rad, positive pointing it towards the wall; 0.5 to
-    /// 1.3 tilt none).
+    /// The pusher's rod leans from vertical about the world's y axis, rad
+    /// (positive towards its own base; -0.3 tilts 21 of 21 cells past 45 deg
+    /// where a vertical rod tilts 11).
     pub pusher_lean: f64,
-    pub pusher_tip: f64,
     /// How many times the pusher may start the tilt (3): the box falling
     /// back off the ball starts it again.
     pub tries: usize,
@@ -78,7 +75,6 @@ impl Default for BaselineConfig {
             contact_below_top: 0.015,
             push_x: 0.0,
             pusher_lean: -0.3,
-            pusher_tip: 0.0,
             tries: 3,
             tilt_rate: 0.3,
             tilt_lead: 0.1,
@@ -103,7 +99,6 @@ impl BaselineConfig {
         check("contact_below_top", self.contact_below_top, 0.0, 0.05)?;
         check("push_x", self.push_x, -0.2, 0.2)?;
         check("pusher_lean", self.pusher_lean, -1.2, 1.2)?;
-        check("pusher_tip", self.pusher_tip, -1.6, 1.6)?;
         check("tilt_rate", self.tilt_rate, 0.01, 3.0)?;
         check("tilt_lead", self.tilt_lead, 0.0, 1.0)?;
         check("grasp_x", self.grasp_x, -0.1, 0.1)?;
@@ -186,8 +181,7 @@ pub fn tilted_box_pose(cell: &CellConfig, pitch: f64) -> Isometry3<f64> {
 
 impl BaselineDualArm {
     pub fn new(pregrasp: &ArmModel, grasp: &ArmModel, cell: &CellConfig, config: BaselineConfig) -> Self {
-        let lean = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), config.pusher_tip)
-            * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -config.pusher_lean);
+        let lean = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -config.pusher_lean);
         let down = lean * pregrasp.forward(&pregrasp.ready()).rotation;
         let grasp_ready = grasp.forward(&grasp.ready());
         Self {
