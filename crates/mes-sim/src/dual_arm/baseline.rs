@@ -51,10 +51,18 @@ pub struct BaselineConfig {
     /// the measured one (0.1 rad).
     pub tilt_rate: f64,
     pub tilt_lead: f64,
-    /// Where the fingers close: along the box's length from its centre (0.01),
-    /// and how deep the fingertips reach past the raised edge (0.03).
+    /// Where the hand takes the box (`RaisedEdge`).
+    pub grasp_at: GraspAt,
+    /// Where the fingers close: with `RaisedEdge` along the box's length
+    /// from its centre (0.01), with `NearEnd` across the box from its
+    /// raised edge (0.035); and how deep the fingertips reach past the edge
+    /// they come over (0.03; `NearEnd` 0.07, where the palm, 4.5 cm behind
+    /// the fingertips, bears on the box's end).
     pub grasp_x: f64,
     pub grasp_depth: f64,
+    /// Once the fingers are closed, how long the hand holds the box still
+    /// while the pusher backs off, before the lift, s (0).
+    pub hand_off_s: f64,
     /// Lift height, m (0.10), and how long each grasp phase lasts, s.
     pub lift: f64,
     /// Closing force per finger while lifting and holding, N (0: position
@@ -78,8 +86,10 @@ impl Default for BaselineConfig {
             tries: 3,
             tilt_rate: 0.3,
             tilt_lead: 0.1,
+            grasp_at: GraspAt::RaisedEdge,
             grasp_x: 0.01,
             grasp_depth: 0.03,
+            hand_off_s: 0.0,
             lift: 0.10,
             grip_force: 0.0,
             approach_s: 2.5,
@@ -102,8 +112,9 @@ impl BaselineConfig {
         check("tilt_rate", self.tilt_rate, 0.01, 3.0)?;
         check("tilt_lead", self.tilt_lead, 0.0, 1.0)?;
         check("grasp_x", self.grasp_x, -0.1, 0.1)?;
-        check("grasp_depth", self.grasp_depth, -0.02, 0.05)?;
+        check("grasp_depth", self.grasp_depth, -0.02, 0.10)?;
         check("lift", self.lift, 0.0, 0.5)?;
+        check("hand_off_s", self.hand_off_s, 0.0, 5.0)?;
         check("grip_force", self.grip_force, 0.0, 70.0)?;
         for (f, v) in [
             ("approach_s", self.approach_s),
@@ -115,6 +126,18 @@ impl BaselineConfig {
         }
         check("approach_s", self.approach_s, 0.6, 20.0)
     }
+}
+
+/// Which edge of the tilted box the hand comes over.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspAt {
+    /// The raised (free) edge, near the box's middle, coming down across
+    /// the box towards the wall: where the pusher's ball is.
+    RaisedEdge,
+    /// The box's +x end (the grasp arm's side), coming in along the box,
+    /// fingers near the raised edge: beside the pusher.
+    NearEnd,
 }
 
 /// Where the controller is.
@@ -251,8 +274,18 @@ impl BaselineDualArm {
                 if self.t >= c.approach_s {
                     next(Phase::Insert, self);
                 }
-                let p = grasp_rest.translation.vector.lerp(&out.translation.vector, s);
-                let r = grasp_rest.rotation.slerp(&out.rotation, s);
+                let (p, r) = if c.grasp_at == GraspAt::NearEnd {
+                    // Turned 10 cm further out (+x) and 5 cm up first, then
+                    // onto the line: the fingertips never sweep over the box's
+                    // end or the pusher's wrist.
+                    let above = out.translation.vector + Vector3::new(0.10, 0.0, 0.05);
+                    let (s1, s2) = ((s / 0.7).min(1.0), ((s - 0.7) / 0.3).max(0.0));
+                    let p = grasp_rest.translation.vector.lerp(&above, smooth(s1));
+                    (p.lerp(&out.translation.vector, smooth(s2)), grasp_rest.rotation.slerp(&out.rotation, smooth(s1)))
+                } else {
+                    let p = grasp_rest.translation.vector.lerp(&out.translation.vector, s);
+                    (p, grasp_rest.rotation.slerp(&out.rotation, s))
+                };
                 ToolTarget { pose: Isometry3::from_parts(Translation3::from(p), r), fingers: [open; 2] }
             }
             (Phase::Insert, Some(g)) => {
@@ -270,8 +303,8 @@ impl BaselineDualArm {
                 ToolTarget { pose: g, fingers: [open * (1.0 - s); 2] }
             }
             (Phase::Lift, Some(g)) => {
-                let s = smooth(self.t / c.lift_s);
-                if self.t >= c.lift_s {
+                let s = smooth((self.t - c.hand_off_s) / c.lift_s);
+                if self.t >= c.hand_off_s + c.lift_s {
                     next(Phase::Hold, self);
                 }
                 let up = Translation3::from(g.translation.vector + Vector3::new(0.0, 0.0, c.lift * s));
@@ -334,7 +367,12 @@ impl BaselineDualArm {
                 // out of the way of the box going up in the hand.
                 if self.retreat.is_none() {
                     let held = self.push_point(&self.planned_box(box_pose), 0.0);
-                    let mut p = held.translation.vector + Vector3::new(0.0, -0.10, 0.0);
+                    let away = if c.grasp_at == GraspAt::NearEnd {
+                        Vector3::new(-0.15, -0.10, 0.03)
+                    } else {
+                        Vector3::new(0.0, -0.10, 0.0)
+                    };
+                    let mut p = held.translation.vector + away;
                     p.z = (p.z - 0.03).max(0.05);
                     self.retreat = Some(Isometry3::from_parts(Translation3::from(p), held.rotation));
                 }
@@ -361,7 +399,19 @@ impl BaselineDualArm {
     /// axis), the fingers closing along its thickness.
     pub fn grasp_pose(&self, box_pose: &Isometry3<f64>) -> Isometry3<f64> {
         let c = &self.config;
-        let by = self.cell.object_extent()[1] / 2.0;
+        let [bx, by, _] = self.cell.object_extent().map(|s| s / 2.0);
+        if c.grasp_at == GraspAt::NearEnd {
+            // Tool z along the box's -x (in from its +x end), fingers
+            // closing along its thickness.
+            let p = box_pose * Point3::new(bx - c.grasp_depth + 0.005, -by + c.grasp_x, 0.0);
+            let r = box_pose.rotation;
+            let z = r * -Vector3::x();
+            // Of the two rolls this one keeps IK inside the wrist's range.
+            let y = r * -Vector3::z();
+            let x = y.cross(&z);
+            let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+            return Isometry3::from_parts(Translation3::from(p.coords), UnitQuaternion::from_rotation_matrix(&rot));
+        }
         // The tool point sits 5 mm inside the fingertips.
         let p = box_pose * Point3::new(c.grasp_x, -by + c.grasp_depth - 0.005, 0.0);
         let r = box_pose.rotation;

@@ -19,7 +19,7 @@ mod scene;
 mod task;
 
 pub use arm::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
-pub use baseline::{BaselineConfig, BaselineDualArm, Phase, ToolMapper, ToolTarget};
+pub use baseline::{BaselineConfig, BaselineDualArm, GraspAt, Phase, ToolMapper, ToolTarget};
 pub use cell::{ArmCollisions, Cell, CellConfig, CellRanges, Side};
 pub use control::{ArmControl, arm_joint_configs};
 pub use env::DualArmEnv;
