@@ -249,6 +249,7 @@ impl BaselineDualArm {
     /// The next targets of both arms, from the cell's state (25 Hz).
     pub fn targets(&mut self, cell: &Cell) -> [ToolTarget; 2] {
         let dt = 1.0 / 25.0;
+        let c = self.config;
         self.t += dt;
         let box_pose = iso(&cell.object_pose());
         let pitch = cell.object_pitch();
@@ -259,9 +260,16 @@ impl BaselineDualArm {
             me.t = 0.0;
         };
         let pregrasp = self.pusher(pitch, &box_pose, true);
-        let c = self.config;
         // Until the fingers close, the grasp follows the box.
-        if matches!(self.phase, Phase::Approach | Phase::Insert | Phase::Close) {
+        // Coming in along the box, the palm bears on its end; a grasp pose
+        // that followed the box while the fingers close would push it on
+        // along the wall (12 cm in some cells), so it is fixed from there.
+        let follow = match self.phase {
+            Phase::Approach | Phase::Insert => true,
+            Phase::Close => c.grasp_at == GraspAt::RaisedEdge,
+            _ => false,
+        };
+        if follow {
             self.grasp = Some(self.grasp_pose(&box_pose));
         }
         let grasp = match (self.phase, self.grasp) {

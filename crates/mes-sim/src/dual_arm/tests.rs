@@ -183,17 +183,21 @@ fn the_baseline_tilts_grasps_and_lifts_the_nominal_box() {
 
 #[test]
 fn taken_at_its_end_beside_the_pusher_the_box_is_lifted_with_no_arm_overlap() {
-    // The shipped pair, on the nominal cell.
+    // The shipped pair on the first ten randomised cells (training ranges;
+    // `xtask play --seed S` draws the same): all succeed, no arm overlap.
     let (pre, grasp) = models();
     let configs = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/dual_arm");
     let read = |f: &str| std::fs::read_to_string(configs.join(f)).unwrap();
-    let cell: CellConfig = toml::from_str(&read("scenes/low_wall.toml")).unwrap();
+    let nominal: CellConfig = toml::from_str(&read("scenes/low_wall.toml")).unwrap();
     let baseline: BaselineConfig = toml::from_str(&read("baseline/near_end.toml")).unwrap();
     assert_eq!(baseline.grasp_at, GraspAt::NearEnd);
-    cell.validate().unwrap();
+    nominal.validate().unwrap();
     baseline.validate().unwrap();
-    let (summary, _) = run_baseline(&pre, &grasp, &cell, baseline, 16.0, &mut |_, _| {}).unwrap();
-    assert!(summary.success && !summary.arms_collided, "{summary:?}");
+    for seed in 1..=10 {
+        let cell = nominal.randomise(seed, &CellRanges::default());
+        let (summary, _) = run_baseline(&pre, &grasp, &cell, baseline, 16.0, &mut |_, _| {}).unwrap();
+        assert!(summary.success && !summary.arms_collided, "seed {seed}: {summary:?}");
+    }
 }
 
 #[test]
