@@ -12,7 +12,11 @@ fn env() -> RandomInputs<mes_env::TimeLimit<Pendulum>> {
 
 #[test]
 fn random_inputs_are_not_required_after_a_short_training() {
-    let sac = SacConfig { hidden: vec![64, 64], batch_size: 128, ..SacConfig::default() };
+    // f32, as configs/statesel/pendulum-random10.toml: this 3-epoch budget
+    // was set in f32 (in bf16 one random input, relevant in 11 % of the
+    // states, is kept).
+    let precision = mes_nn::Precision::F32;
+    let sac = SacConfig { hidden: vec![64, 64], batch_size: 128, precision, ..SacConfig::default() };
     let train = TrainConfig { seed: 1, epochs: 3, eval_every: 0, progress: false, ..TrainConfig::default() };
     let out = std::env::temp_dir().join(format!("mes-it-statesel-{}", std::process::id()));
     let mut trainer = Trainer::new(sac, train, Box::new(env()), Box::new(env()), &out, String::new()).unwrap();

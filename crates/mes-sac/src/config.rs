@@ -102,11 +102,13 @@ pub struct SacConfig {
     /// to their stage-1 values, `expert_anchor ||theta_e - theta_e0||^2` in
     /// the actor loss (a trust region in weight space); 0 (default) off.
     pub expert_anchor: f64,
-    /// The matrix products of the update (`Sac::update`): `"f32"`
-    /// (default) or `"bf16"` (inputs rounded to bfloat16, sums in f32, on
-    /// AMX tiles where the CPU has them, see `mes_nn::bf16_path`; weights,
-    /// Adam and all element-wise work stay f32). Acting stays f32. Results
-    /// differ between the two, and between bf16 paths.
+    /// The matrix products of the update (`Sac::update`): `"f32"` or
+    /// `"bf16"` (inputs rounded to bfloat16, sums in f32, on AMX tiles, see
+    /// `mes_nn::bf16_path`; weights, Adam and all element-wise work stay
+    /// f32). Unset, `mes_nn::Precision::native()`: bf16 where the CPU has
+    /// AMX, else f32; a run records what it used, so it resumes in the same.
+    /// Acting stays f32. Results differ between the two, and between bf16
+    /// paths; the shipped configs say `"f32"`, which their recorded results used.
     pub precision: Precision,
 }
 
@@ -147,7 +149,7 @@ impl Default for SacConfig {
             bc_weight: 0.0,
             freeze_experts: false,
             expert_anchor: 0.0,
-            precision: Precision::F32,
+            precision: Precision::native(),
         }
     }
 }
@@ -289,8 +291,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn precision_is_f32_unless_set_and_only_f32_or_bf16() {
-        assert_eq!(SacConfig::default().precision, Precision::F32);
+    fn precision_is_native_unless_set_and_only_f32_or_bf16() {
+        let native = if mes_nn::bf16_path() == mes_nn::Bf16Path::Amx { Precision::Bf16 } else { Precision::F32 };
+        assert_eq!(SacConfig::default().precision, native);
+        let unset: SacConfig = toml::from_str("").unwrap();
+        assert_eq!(unset.precision, native);
+        let f32: SacConfig = toml::from_str("precision = \"f32\"").unwrap();
+        assert_eq!(f32.precision, Precision::F32);
         let bf16: SacConfig = toml::from_str("precision = \"bf16\"").unwrap();
         assert_eq!(bf16.precision, Precision::Bf16);
         assert!(bf16.validate().is_ok());

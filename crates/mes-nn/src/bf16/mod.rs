@@ -51,6 +51,14 @@ pub enum Precision {
 }
 
 impl Precision {
+    /// What a SAC update uses unless told otherwise: bf16 where the CPU has
+    /// AMX tiles (there the update costs a third, and learns as f32 does:
+    /// docs/RESULTS.md), else f32 (AVX512-BF16 alone is no faster than
+    /// f32 at these shapes).
+    pub fn native() -> Self {
+        if bf16_path() == Bf16Path::Amx { Precision::Bf16 } else { Precision::F32 }
+    }
+
     /// `"f32"` or `"bf16"`, as in config files.
     pub fn name(self) -> &'static str {
         match self {
