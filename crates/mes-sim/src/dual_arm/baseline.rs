@@ -13,6 +13,9 @@
 //!    raised edge, fingers straddling the 4 cm thickness near the box's
 //!    middle (so the box's weight gives little torque about the pinch),
 //!    closes, and lifts; the pregrasp arm backs off once the fingers hold.
+//!    That path goes through the pusher's wrist; `GraspAt::NearEnd` takes
+//!    the box at its +x end instead, beside the pusher
+//!    (`configs/dual_arm/baseline/near_end.toml`).
 
 use rapier3d::prelude::nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
@@ -260,10 +263,10 @@ impl BaselineDualArm {
             me.t = 0.0;
         };
         let pregrasp = self.pusher(pitch, &box_pose, true);
-        // Until the fingers close, the grasp follows the box.
-        // Coming in along the box, the palm bears on its end; a grasp pose
-        // that followed the box while the fingers close would push it on
-        // along the wall (12 cm in some cells), so it is fixed from there.
+        // The grasp pose follows the box until the fingers have closed; coming
+        // in along the box (`NearEnd`), only until they start to close: the
+        // palm bears on the box's end, and a pose that followed the box then
+        // would push it on along the wall (12 cm in some cells).
         let follow = match self.phase {
             Phase::Approach | Phase::Insert => true,
             Phase::Close => c.grasp_at == GraspAt::RaisedEdge,
@@ -372,7 +375,9 @@ impl BaselineDualArm {
             }
             Phase::Lift | Phase::Hold => {
                 // Back off from where it held: away from the wall and down,
-                // out of the way of the box going up in the hand.
+                // out of the way of the box going up in the hand (`NearEnd`:
+                // towards its own base too, and not down, clear of the hand
+                // beside it).
                 if self.retreat.is_none() {
                     let held = self.push_point(&self.planned_box(box_pose), 0.0);
                     let away = if c.grasp_at == GraspAt::NearEnd {
@@ -402,30 +407,24 @@ impl BaselineDualArm {
         iso(&cell.base_pose(Side::Grasp)) * self.grasp_ready
     }
 
-    /// Fingertips `grasp_depth` past the box's raised edge, `grasp_x` from
-    /// its middle, approaching across the box towards the wall (its +y
-    /// axis), the fingers closing along its thickness.
+    /// The fingers closing along the box's thickness, fingertips
+    /// `grasp_depth` past the edge they come over: with `RaisedEdge`
+    /// `grasp_x` from the box's middle, approaching across it towards the
+    /// wall (its +y axis); with `NearEnd` `grasp_x` from the raised edge,
+    /// approaching along it from its +x end (its -x axis).
     pub fn grasp_pose(&self, box_pose: &Isometry3<f64>) -> Isometry3<f64> {
         let c = &self.config;
         let [bx, by, _] = self.cell.object_extent().map(|s| s / 2.0);
-        if c.grasp_at == GraspAt::NearEnd {
-            // Tool z along the box's -x (in from its +x end), fingers
-            // closing along its thickness.
-            let p = box_pose * Point3::new(bx - c.grasp_depth + 0.005, -by + c.grasp_x, 0.0);
-            let r = box_pose.rotation;
-            let z = r * -Vector3::x();
-            // Of the two rolls this one keeps IK inside the wrist's range.
-            let y = r * -Vector3::z();
-            let x = y.cross(&z);
-            let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-            return Isometry3::from_parts(Translation3::from(p.coords), UnitQuaternion::from_rotation_matrix(&rot));
-        }
         // The tool point sits 5 mm inside the fingertips.
-        let p = box_pose * Point3::new(c.grasp_x, -by + c.grasp_depth - 0.005, 0.0);
+        let (at, approach) = match c.grasp_at {
+            GraspAt::RaisedEdge => (Point3::new(c.grasp_x, -by + c.grasp_depth - 0.005, 0.0), Vector3::y()),
+            GraspAt::NearEnd => (Point3::new(bx - c.grasp_depth + 0.005, -by + c.grasp_x, 0.0), -Vector3::x()),
+        };
+        let p = box_pose * at;
         let r = box_pose.rotation;
-        let z = r * Vector3::y();
-        // Of the two rolls this one lies inside the wrist's range from the
-        // grasp arm's side.
+        let z = r * approach;
+        // Of the two rolls this one keeps IK inside the wrist's range from
+        // the grasp arm's side, for either approach.
         let y = r * -Vector3::z();
         let x = y.cross(&z);
         let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
