@@ -185,7 +185,7 @@ mod tests {
     #[test]
     fn dual_arm_configs_train_end_to_end() {
         let root = mes_pipeline::workspace_root();
-        for name in ["pregrasp", "grasp", "cooperative"] {
+        for name in ["pregrasp", "grasp", "cooperative", "grasp_near_end"] {
             let mut config = RunConfig::load(&root.join(format!("configs/dual_arm/{name}.toml"))).unwrap();
             one_short_epoch(&mut config, 200, 150, 32);
             config.sac.hidden = vec![32, 32];
@@ -205,7 +205,8 @@ mod tests {
             }
             let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
             let header = log.lines().next().unwrap();
-            assert!(header.contains(&format!("reward_{name}.")), "{name}: {header}");
+            let reward = name.trim_end_matches("_near_end");
+            assert!(header.contains(&format!("reward_{reward}.")), "{name}: {header}");
             assert_eq!(log.lines().count(), 2, "{name}: one epoch row");
             assert!(out.join("checkpoints/latest").exists());
             // The trained policy plays in its run's env (its `env.select` applied).

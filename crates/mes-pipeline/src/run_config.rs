@@ -207,6 +207,7 @@ mod tests {
             "dual_arm/pregrasp.toml",
             "dual_arm/grasp.toml",
             "dual_arm/cooperative.toml",
+            "dual_arm/grasp_near_end.toml",
         ] {
             let config = RunConfig::load(&dir.join(name)).unwrap();
             let back = RunConfig::parse(&config.to_toml(), Path::new(name)).unwrap();
