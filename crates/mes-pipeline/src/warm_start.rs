@@ -22,14 +22,16 @@ use serde::{Deserialize, Serialize};
 use crate::run_config::RunConfig;
 
 /// The scripted controllers that can demonstrate, and the env each drives.
-pub const CONTROLLERS: [(&str, &str); 2] = [("baseline_trot", "quadruped"), ("baseline_pusher", "dual_arm")];
+pub const CONTROLLERS: [(&str, &str); 3] =
+    [("baseline_trot", "quadruped"), ("baseline_pusher", "dual_arm"), ("baseline_grasp", "dual_arm")];
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct WarmStart {
     /// Which controller demonstrates: `baseline_trot` ([`BaselineTrot`] with
     /// its default gait) on the quadruped, `baseline_pusher` (the dual-arm
-    /// baseline's tilt, `DualArmEnv::scripted_action`) on the pregrasp task.
+    /// baseline's tilt, `DualArmEnv::scripted_action`) on the pregrasp task,
+    /// `baseline_grasp` (its hand after the tilt) on the grasp task.
     pub controller: String,
     /// Demonstration episodes (each as long as the run's env episodes).
     pub episodes: usize,
@@ -58,10 +60,12 @@ impl WarmStart {
                 config.env.name
             );
         }
-        if self.controller == "baseline_pusher" {
-            let task = config.env.dual_arm.as_ref().map(|d| d.task);
-            if task != Some(DualArmTask::Pregrasp) {
-                bail!("field `warm_start.controller` = \"baseline_pusher\": it demonstrates the pregrasp task only");
+        let task = config.env.dual_arm.as_ref().map(|d| d.task);
+        for (controller, only, name) in
+            [("baseline_pusher", DualArmTask::Pregrasp, "pregrasp"), ("baseline_grasp", DualArmTask::Grasp, "grasp")]
+        {
+            if self.controller == controller && task != Some(only) {
+                bail!("field `warm_start.controller` = {controller:?}: it demonstrates the {name} task only");
             }
         }
         if self.episodes == 0 || self.episodes > 10_000 {
@@ -100,9 +104,9 @@ pub fn warm_start(
     trainer: &mut Trainer,
     clone_actor: bool,
 ) -> Result<WarmStartReport> {
-    if ws.controller == "baseline_pusher" {
-        // The env's scripted partner starts afresh at each reset.
-        let act = |e: &mut DualArmEnv, _| e.scripted_action().expect("validate: the pregrasp task");
+    if ws.controller == "baseline_pusher" || ws.controller == "baseline_grasp" {
+        // The env's scripted partner and hand start afresh at each reset.
+        let act = |e: &mut DualArmEnv, _| e.scripted_action().expect("validate: the pregrasp or grasp task");
         return wrapped(config, ws, trainer, clone_actor, config.env.dual_arm()?, act);
     }
     let quad = config.env.quadruped()?;
@@ -217,13 +221,19 @@ mod tests {
         let pendulum = "[env]\nname = \"pendulum\"";
         let err = RunConfig::parse(&with_warm_start(pendulum, "baseline_pusher"), p).unwrap_err().to_string();
         assert!(err.contains("warm_start.controller") && err.contains("dual_arm"), "{err}");
-        let err = RunConfig::parse(&with_warm_start(pendulum, "baseline_grasp"), p).unwrap_err().to_string();
-        assert!(err.contains("baseline_grasp") && err.contains("baseline_trot, baseline_pusher"), "{err}");
+        let err = RunConfig::parse(&with_warm_start(pendulum, "baseline_dance"), p).unwrap_err().to_string();
+        assert!(
+            err.contains("baseline_dance") && err.contains("baseline_trot, baseline_pusher, baseline_grasp"),
+            "{err}"
+        );
         let grasp =
             "[env]\nname = \"dual_arm\"\n[env.dual_arm]\ntask = \"grasp\"\nreward = \"configs/rewards/grasp.toml\"";
         let err = RunConfig::parse(&with_warm_start(grasp, "baseline_pusher"), p).unwrap_err().to_string();
         assert!(err.contains("pregrasp task only"), "{err}");
         let pregrasp = grasp.replace("\"grasp\"", "\"pregrasp\"").replace("grasp.toml", "pregrasp.toml");
         RunConfig::parse(&with_warm_start(&pregrasp, "baseline_pusher"), p).unwrap();
+        let err = RunConfig::parse(&with_warm_start(&pregrasp, "baseline_grasp"), p).unwrap_err().to_string();
+        assert!(err.contains("grasp task only"), "{err}");
+        RunConfig::parse(&with_warm_start(grasp, "baseline_grasp"), p).unwrap();
     }
 }

@@ -229,6 +229,12 @@ impl BaselineDualArm {
         self.phase
     }
 
+    /// Skips the tilt: the hand starts its approach now (the grasp task's
+    /// scripted hand, with the box already held up by another pusher).
+    pub fn start_grasp(&mut self) {
+        (self.phase, self.t) = (Phase::Approach, 0.0);
+    }
+
     /// The ball's target on the free end face of the box at `box_pose`,
     /// `back` m off the press.
     fn push_point(&self, box_pose: &Isometry3<f64>, back: f64) -> Isometry3<f64> {

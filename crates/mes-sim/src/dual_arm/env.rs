@@ -40,6 +40,9 @@ pub struct DualArmEnv {
     control: ArmControl,
     mapper: ToolMapper,
     partner: BaselineDualArm,
+    /// On the grasp task, the baseline's hand from the approach on: the
+    /// scripted grasp (`scripted_action`); its own pusher is not used.
+    grasper: BaselineDualArm,
     /// Action centres: the pusher's start and the grasp pose on the nominal
     /// box tilted to `theta_d` (world).
     nominal: [Isometry3<f64>; 2],
@@ -114,6 +117,7 @@ impl DualArmEnv {
         let (cell, control) = ready_cell(pre, grasp, &config.cell)?;
         let partner = BaselineDualArm::new(pre, grasp, &config.cell, config.baseline);
         let nominal = [partner.pusher_start(), nominal_grasp(&partner, &config)];
+        let grasper = BaselineDualArm::new(pre, grasp, &config.cell, config.baseline);
         let ready_tool = [Side::Pregrasp, Side::Grasp].map(|side| {
             let m = &models[side as usize];
             (iso(&cell.base_pose(side)) * m.forward(&m.ready())).translation.vector
@@ -124,6 +128,7 @@ impl DualArmEnv {
         Ok(Self {
             mapper: ToolMapper::new(pre, grasp),
             partner,
+            grasper,
             cell,
             control,
             nominal,
@@ -304,14 +309,25 @@ impl DualArmEnv {
     /// The measured tool poses in action units (`q_t` of eq. 5).
     /// The scripted controller's next action for this task, in action units
     /// (for demonstrations): on the pregrasp task the baseline's tilt
-    /// (`BaselineDualArm::pusher_target`). The other tasks have none: `None`.
+    /// (`BaselineDualArm::pusher_target`), on the grasp task its hand
+    /// (approach, insert, close, as `BaselineDualArm::targets` after the
+    /// tilt). The cooperative task has none: `None`.
     pub fn scripted_action(&mut self) -> Option<Vec<f32>> {
-        if self.config.task != DualArmTask::Pregrasp {
-            return None;
+        let mut out = vec![0.0f32; self.config.task.action_dim()];
+        match self.config.task {
+            DualArmTask::Pregrasp => {
+                let pose = self.partner.pusher_target(&self.cell);
+                action_from_pose(&self.nominal[0], &pose, &self.config, &mut out);
+            }
+            DualArmTask::Grasp => {
+                let [_, hand] = self.grasper.targets(&self.cell);
+                action_from_pose(&self.nominal[1], &hand.pose, &self.config, &mut out[..6]);
+                for k in 0..2 {
+                    out[6 + k] = (hand.fingers[k] / OPEN * 2.0 - 1.0) as f32;
+                }
+            }
+            DualArmTask::Cooperative => return None,
         }
-        let pose = self.partner.pusher_target(&self.cell);
-        let mut out = vec![0.0f32; 6];
-        action_from_pose(&self.nominal[0], &pose, &self.config, &mut out);
         for a in &mut out {
             *a = a.clamp(-1.0, 1.0);
         }
@@ -397,6 +413,8 @@ impl Env for DualArmEnv {
         }
         self.mapper = ToolMapper::new(pre, grasp);
         self.partner = BaselineDualArm::new(pre, grasp, &cell_config, self.config.baseline);
+        self.grasper = BaselineDualArm::new(pre, grasp, &cell_config, self.config.baseline);
+        self.grasper.start_grasp();
         self.object_start = iso(&self.cell.object_pose()).translation.vector;
         self.steps = 0;
         if !self.dead && self.config.task == DualArmTask::Grasp && self.pre_tilt().is_err() {

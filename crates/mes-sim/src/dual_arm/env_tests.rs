@@ -226,7 +226,7 @@ fn a_cell_whose_draws_leave_the_valid_ranges_is_an_error_not_a_panic() {
 }
 
 #[test]
-fn the_scripted_tilt_demonstrates_the_pregrasp_task_only() {
+fn the_scripted_tilt_demonstrates_the_pregrasp_task() {
     let mut e =
         DualArmEnv::new(DualArmConfig { episode_s: 6.0, ..DualArmConfig::new(DualArmTask::Pregrasp, root()) }).unwrap();
     // (8 of the 9 draws of seeds 0-8 pass 45 deg; seed 3 stops at 39.)
@@ -245,5 +245,31 @@ fn the_scripted_tilt_demonstrates_the_pregrasp_task_only() {
         }
     }
     assert!(pitch > 45.0, "{pitch}");
-    assert!(env(DualArmTask::Grasp).scripted_action().is_none());
+    assert!(env(DualArmTask::Cooperative).scripted_action().is_none());
+}
+
+#[test]
+fn the_scripted_hand_closes_on_the_box_on_the_near_end_grasp_task() {
+    // The shipped config's env, over its 6 s episodes, on the first seeds.
+    let text = std::fs::read_to_string(root().join("configs/dual_arm/grasp_near_end.toml")).unwrap();
+    let table: toml::Table = toml::from_str(&text).unwrap();
+    let mut config: DualArmConfig = table["env"]["dual_arm"].clone().try_into().unwrap();
+    config.reward = root().join(&config.reward);
+    let mut e = DualArmEnv::new(config).unwrap();
+    let mut held = 0;
+    for seed in 0..3 {
+        e.reset(Some(seed));
+        let mut both = false;
+        for _ in 0..150 {
+            let a = e.scripted_action().unwrap();
+            assert!(a.len() == 8 && a.iter().all(|v| v.abs() <= 1.0));
+            let st = e.step(&a);
+            both = ["finger_left", "finger_right"].iter().all(|f| e.cell().touches_object(Side::Grasp, f));
+            if st.terminated || st.truncated {
+                break;
+            }
+        }
+        held += both as usize;
+    }
+    assert!(held >= 2, "both fingers on the box at the end of {held} of 3 episodes");
 }
