@@ -81,13 +81,7 @@ fn norm_on_two_lanes<T: Scalar>(grads: &[Tensor<T>]) -> Option<f64> {
     Some(sums[..n].iter().sum::<f64>())
 }
 
-/// The first element and the rest of a slice that holds one at least.
-fn split_first<X>(xs: &mut [X]) -> (&mut X, &mut [X]) {
-    xs.split_first_mut().expect("a cut falls inside the list")
-}
-
 /// Adam over a fixed list of parameters (a [`crate::Module`]'s `params()`).
-
 #[derive(Clone, Debug)]
 pub struct Adam<T = f32> {
     config: AdamConfig,
@@ -182,6 +176,7 @@ impl<T: Scalar> Adam<T> {
             let (p0, p1) = params.split_at_mut(k);
             let ((m0, m1), (v0, v1)) = (m.split_at_mut(k), v.split_at_mut(k));
             let (g0, g1) = grads.split_at(k);
+            use crate::fork::split_first;
             let ((pk, p1), (mk, m1), (vk, v1)) = (split_first(p1), split_first(m1), split_first(v1));
             let ((pk, pk1), (gk, gk1)) = (pk.data_mut().split_at_mut(at), g1[0].data().split_at(at));
             let ((mk, mk1), (vk, vk1)) = (mk.data_mut().split_at_mut(at), vk.data_mut().split_at_mut(at));

@@ -221,6 +221,12 @@ pub(crate) fn half_of(lens: impl IntoIterator<Item = usize> + Clone) -> (usize, 
     last
 }
 
+/// The piece [`half_of`] cuts and the pieces after it (a list it cut
+/// holds one at least).
+pub(crate) fn split_first<X>(xs: &mut [X]) -> (&mut X, &mut [X]) {
+    xs.split_first_mut().expect("a cut falls inside the list")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

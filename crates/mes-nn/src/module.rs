@@ -54,7 +54,7 @@ pub fn polyak_update<T: Scalar, M: Module<T>>(target: &mut M, source: &M, tau: T
         // all elements on this lane, the rest on the other, in one fork.
         let (k, at) = crate::fork::half_of(lens);
         let ((d0, d1), (s0, s1)) = (dst.split_at_mut(k), src.split_at(k));
-        let (dk, d1) = d1.split_first_mut().expect("a cut falls inside the list");
+        let (dk, d1) = crate::fork::split_first(d1);
         let ((dk, dk1), (sk, sk1)) = (dk.data_mut().split_at_mut(at), s1[0].data().split_at(at));
         crate::join(
             || {

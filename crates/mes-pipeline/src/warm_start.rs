@@ -21,9 +21,13 @@ use serde::{Deserialize, Serialize};
 
 use crate::run_config::RunConfig;
 
-/// The scripted controllers that can demonstrate, and the env each drives.
-pub const CONTROLLERS: [(&str, &str); 3] =
-    [("baseline_trot", "quadruped"), ("baseline_pusher", "dual_arm"), ("baseline_grasp", "dual_arm")];
+/// The scripted controllers that can demonstrate, the env each drives and,
+/// on the dual arm, the one task it demonstrates.
+pub const CONTROLLERS: [(&str, &str, Option<DualArmTask>); 3] = [
+    ("baseline_trot", "quadruped", None),
+    ("baseline_pusher", "dual_arm", Some(DualArmTask::Pregrasp)),
+    ("baseline_grasp", "dual_arm", Some(DualArmTask::Grasp)),
+];
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -46,11 +50,11 @@ pub struct WarmStart {
 
 impl WarmStart {
     pub fn validate(&self, config: &RunConfig) -> Result<()> {
-        let Some(&(_, env)) = CONTROLLERS.iter().find(|(c, _)| *c == self.controller) else {
+        let Some(&(_, env, only)) = CONTROLLERS.iter().find(|(c, ..)| *c == self.controller) else {
             bail!(
                 "field `warm_start.controller` = {:?}: unknown controller; known: {}",
                 self.controller,
-                CONTROLLERS.map(|(c, _)| c).join(", ")
+                CONTROLLERS.map(|(c, ..)| c).join(", ")
             );
         };
         if config.env.name != env {
@@ -60,13 +64,14 @@ impl WarmStart {
                 config.env.name
             );
         }
-        let task = config.env.dual_arm.as_ref().map(|d| d.task);
-        for (controller, only, name) in
-            [("baseline_pusher", DualArmTask::Pregrasp, "pregrasp"), ("baseline_grasp", DualArmTask::Grasp, "grasp")]
+        if let Some(only) = only
+            && config.env.dual_arm.as_ref().map(|d| d.task) != Some(only)
         {
-            if self.controller == controller && task != Some(only) {
-                bail!("field `warm_start.controller` = {controller:?}: it demonstrates the {name} task only");
-            }
+            bail!(
+                "field `warm_start.controller` = {:?}: it demonstrates the {} task only",
+                self.controller,
+                only.name()
+            );
         }
         if self.episodes == 0 || self.episodes > 10_000 {
             bail!("field `warm_start.episodes` = {}: must be in [1, 10000]", self.episodes);
@@ -104,9 +109,10 @@ pub fn warm_start(
     trainer: &mut Trainer,
     clone_actor: bool,
 ) -> Result<WarmStartReport> {
-    if ws.controller == "baseline_pusher" || ws.controller == "baseline_grasp" {
-        // The env's scripted partner and hand start afresh at each reset.
-        let act = |e: &mut DualArmEnv, _| e.scripted_action().expect("validate: the pregrasp or grasp task");
+    if config.env.name == "dual_arm" {
+        // The env's own script for its task (`validate` matched the two);
+        // its scripted partner and hand start afresh at each reset.
+        let act = |e: &mut DualArmEnv, _| e.scripted_action().expect("validate: a task with a script");
         return wrapped(config, ws, trainer, clone_actor, config.env.dual_arm()?, act);
     }
     let quad = config.env.quadruped()?;

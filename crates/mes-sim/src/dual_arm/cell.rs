@@ -406,18 +406,13 @@ impl Cell {
     /// multibody, and the two arms are in one collision group). Exact shape
     /// intersection tests of the current poses.
     pub fn arm_collisions(&self) -> ArmCollisions {
-        let overlap = |a: ColliderHandle, b: ColliderHandle| {
-            let (pa, sa) = self.collider_now(a);
-            let (pb, sb) = self.collider_now(b);
-            rapier3d::parry::query::intersection_test(&pa, sa, &pb, sb).is_ok_and(|r| r.intersecting)
-        };
         let [p, g] = &self.arms;
-        let between_arms = p.colliders.iter().any(|&(_, a)| g.colliders.iter().any(|&(_, b)| overlap(a, b)));
+        let between_arms = p.colliders.iter().any(|&(_, a)| g.colliders.iter().any(|&(_, b)| self.overlap(a, b)));
         let self_collision = self.arms.each_ref().map(|arm| {
             arm.colliders.iter().enumerate().any(|(i, (na, a))| {
                 arm.colliders[i + 1..]
                     .iter()
-                    .any(|(nb, b)| link_rank(na).abs_diff(link_rank(nb)) >= 3 && overlap(*a, *b))
+                    .any(|(nb, b)| link_rank(na).abs_diff(link_rank(nb)) >= 3 && self.overlap(*a, *b))
             })
         });
         ArmCollisions { between_arms, self_collision }
@@ -430,13 +425,18 @@ impl Cell {
         let mut out = Vec::new();
         for (na, a) in &p.colliders {
             for (nb, b) in &g.colliders {
-                let ((pa, sa), (pb, sb)) = (self.collider_now(*a), self.collider_now(*b));
-                if rapier3d::parry::query::intersection_test(&pa, sa, &pb, sb).is_ok_and(|r| r.intersecting) {
+                if self.overlap(*a, *b) {
                     out.push((na.as_str(), nb.as_str()));
                 }
             }
         }
         out
+    }
+
+    /// Whether two colliders' shapes intersect at their bodies' poses now.
+    fn overlap(&self, a: ColliderHandle, b: ColliderHandle) -> bool {
+        let ((pa, sa), (pb, sb)) = (self.collider_now(a), self.collider_now(b));
+        rapier3d::parry::query::intersection_test(&pa, sa, &pb, sb).is_ok_and(|r| r.intersecting)
     }
 
     /// A collider's pose from its body's (colliders follow their bodies only

@@ -306,7 +306,6 @@ impl DualArmEnv {
         self.reward.names().iter().cloned().zip(self.terms.iter().copied()).collect()
     }
 
-    /// The measured tool poses in action units (`q_t` of eq. 5).
     /// The scripted controller's next action for this task, in action units
     /// (for demonstrations): on the pregrasp task the baseline's tilt
     /// (`BaselineDualArm::pusher_target`), on the grasp task its hand
@@ -323,7 +322,7 @@ impl DualArmEnv {
                 let [_, hand] = self.grasper.targets(&self.cell);
                 action_from_pose(&self.nominal[1], &hand.pose, &self.config, &mut out[..6]);
                 for k in 0..2 {
-                    out[6 + k] = (hand.fingers[k] / OPEN * 2.0 - 1.0) as f32;
+                    out[6 + k] = finger_in_action_units(hand.fingers[k]);
                 }
             }
             DualArmTask::Cooperative => return None,
@@ -334,6 +333,7 @@ impl DualArmEnv {
         Some(out)
     }
 
+    /// The measured tool poses in action units (`q_t` of eq. 5).
     fn pose_in_action_units(&self) -> Vec<f32> {
         let tools = &self.tools;
         let mut out = vec![0.0f32; self.config.task.action_dim()];
@@ -346,7 +346,7 @@ impl DualArmEnv {
             action_from_pose(&self.nominal[1], &tools[1], &self.config, &mut out[at..at + 6]);
             let (q, _) = self.control.observation();
             for k in 0..2 {
-                out[at + 6 + k] = (q[2 * ARM_JOINTS + k] / OPEN * 2.0 - 1.0).clamp(-1.0, 1.0) as f32;
+                out[at + 6 + k] = finger_in_action_units(q[2 * ARM_JOINTS + k]);
             }
         }
         out
@@ -369,6 +369,11 @@ impl DualArmEnv {
             });
         c.between_arms || c.self_collision.iter().any(|&b| b) || off || wrong_link
     }
+}
+
+/// A finger's travel (0 closed to `OPEN`, m) in action units, clamped to [-1, 1].
+fn finger_in_action_units(travel: f64) -> f32 {
+    (travel / OPEN * 2.0 - 1.0).clamp(-1.0, 1.0) as f32
 }
 
 /// The grasp pose on the nominal box tilted to `theta_d` the way the
