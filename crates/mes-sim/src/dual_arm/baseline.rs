@@ -47,6 +47,13 @@ pub struct BaselineConfig {
     /// (positive towards its own base; -0.3 tilts 21 of 21 cells past 45 deg
     /// where a vertical rod tilts 11).
     pub pusher_lean: f64,
+    /// How long the pusher's first reach moves from its ready pose to 5 cm
+    /// off the box, s (0: the target jumps there at once, and the arm swings
+    /// out on its way; 0.6 keeps its wrist clear of the waiting hand above
+    /// the torus). The pusher's posture in the tilt depends on this path
+    /// (IK starts from the current joints), so the box's tuned hand-over
+    /// keeps 0.
+    pub first_reach_s: f64,
     /// How many times the pusher may start the tilt (3): the box falling
     /// back off the ball starts it again.
     pub tries: usize,
@@ -86,6 +93,7 @@ impl Default for BaselineConfig {
             contact_below_top: 0.015,
             push_x: 0.0,
             pusher_lean: -0.3,
+            first_reach_s: 0.0,
             tries: 3,
             tilt_rate: 0.3,
             tilt_lead: 0.1,
@@ -112,6 +120,7 @@ impl BaselineConfig {
         check("contact_below_top", self.contact_below_top, 0.0, 0.05)?;
         check("push_x", self.push_x, -0.2, 0.2)?;
         check("pusher_lean", self.pusher_lean, -1.2, 1.2)?;
+        check("first_reach_s", self.first_reach_s, 0.0, 5.0)?;
         check("tilt_rate", self.tilt_rate, 0.01, 3.0)?;
         check("tilt_lead", self.tilt_lead, 0.0, 1.0)?;
         check("grasp_x", self.grasp_x, -0.1, 0.1)?;
@@ -182,6 +191,10 @@ pub struct BaselineDualArm {
     down: UnitQuaternion<f64>,
     /// The grasp arm's ready tool pose in its base frame (where it waits).
     grasp_ready: Isometry3<f64>,
+    /// The pusher's ready tool pose in its base frame, and in the world
+    /// while its first reach runs (`first_reach_s`).
+    pusher_ready: Isometry3<f64>,
+    reach_from: Option<Isometry3<f64>>,
 }
 
 pub(crate) fn iso(p: &Pose) -> Isometry3<f64> {
@@ -210,6 +223,7 @@ impl BaselineDualArm {
         let lean = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -config.pusher_lean);
         let down = lean * pregrasp.forward(&pregrasp.ready()).rotation;
         let grasp_ready = grasp.forward(&grasp.ready());
+        let pusher_ready = pregrasp.forward(&pregrasp.ready());
         Self {
             config,
             cell: cell.clone(),
@@ -222,6 +236,8 @@ impl BaselineDualArm {
             retreat: None,
             down,
             grasp_ready,
+            pusher_ready,
+            reach_from: None,
         }
     }
 
@@ -262,6 +278,7 @@ impl BaselineDualArm {
         self.t += dt;
         let box_pose = iso(&cell.object_pose());
         let pitch = cell.object_pitch();
+        self.start_reach(cell);
         let open = 0.04;
         let grasp_rest = self.grasp_rest(cell);
         let next = |p: Phase, me: &mut Self| {
@@ -341,7 +358,15 @@ impl BaselineDualArm {
     pub fn pusher_target(&mut self, cell: &Cell) -> Isometry3<f64> {
         self.t += 1.0 / 25.0;
         let box_pose = iso(&cell.object_pose());
+        self.start_reach(cell);
         self.pusher(cell.object_pitch(), &box_pose, false)
+    }
+
+    /// At the first step, where the pusher's first reach starts from.
+    fn start_reach(&mut self, cell: &Cell) {
+        if self.phase == Phase::Reach && self.tries == 1 && self.reach_from.is_none() {
+            self.reach_from = Some(iso(&cell.base_pose(Side::Pregrasp)) * self.pusher_ready);
+        }
     }
 
     /// The pusher's phases; with `hand_over`, the tilt's end starts the grasp.
@@ -349,12 +374,26 @@ impl BaselineDualArm {
         let c = self.config;
         match self.phase {
             Phase::Reach => {
-                let s = smooth(self.t / 1.0);
-                if self.t >= 1.0 {
+                // The first reach may first move from the ready pose to 5 cm
+                // off the face in `first_reach_s`; every reach then closes in
+                // over 1 s, along the face's normal.
+                let lead = if self.tries == 1 && self.reach_from.is_some() { c.first_reach_s } else { 0.0 };
+                let s = smooth((self.t - lead) / 1.0);
+                if self.t >= lead + 1.0 {
                     self.phase = Phase::Tilt;
                     self.t = 0.0;
                 }
-                self.push_point(&self.planned_box(box_pose), 0.05 * (1.0 - s))
+                let to = self.push_point(&self.planned_box(box_pose), 0.05 * (1.0 - s));
+                match self.reach_from {
+                    Some(from) if lead > 0.0 && self.t < lead => {
+                        let s = smooth(self.t / lead);
+                        Isometry3::from_parts(
+                            Translation3::from(from.translation.vector.lerp(&to.translation.vector, s)),
+                            from.rotation.slerp(&to.rotation, s),
+                        )
+                    }
+                    _ => to,
+                }
             }
             Phase::Tilt | Phase::Approach | Phase::Insert | Phase::Close => {
                 // The arc leads the box by at most `tilt_lead`, slows near

@@ -201,6 +201,33 @@ fn taken_at_its_end_beside_the_pusher_the_box_is_lifted_with_no_arm_overlap() {
 }
 
 #[test]
+fn the_test_scenes_torus_and_round_wall_are_lifted_by_their_shipped_baselines() {
+    // Section 5.5's scenes on their nominal cells (`xtask play --seed 0`),
+    // each with the baseline config shipped for it: both succeed with no
+    // arm overlap, and without `first_reach_s` the torus's pusher swings
+    // through the waiting hand in seed 4 (the reason the field exists).
+    let (pre, grasp) = models();
+    let configs = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/dual_arm");
+    let read = |f: &str| std::fs::read_to_string(configs.join(f)).unwrap();
+    for (scene, pair) in [
+        ("scenes/torus_low_wall.toml", "baseline/torus.toml"),
+        ("scenes/round_wall_low.toml", "baseline/near_end.toml"),
+    ] {
+        let cell: CellConfig = toml::from_str(&read(scene)).unwrap();
+        let baseline: BaselineConfig = toml::from_str(&read(pair)).unwrap();
+        cell.validate().unwrap();
+        baseline.validate().unwrap();
+        let (summary, _) = run_baseline(&pre, &grasp, &cell, baseline, 16.0, &mut |_, _| {}).unwrap();
+        assert!(summary.success && !summary.arms_collided, "{scene} with {pair}: {summary:?}");
+    }
+    let torus: CellConfig = toml::from_str(&read("scenes/torus_low_wall.toml")).unwrap();
+    let jump = BaselineConfig { first_reach_s: 0.0, ..toml::from_str(&read("baseline/torus.toml")).unwrap() };
+    let cell = torus.randomise(4, &CellRanges::default());
+    let (summary, _) = run_baseline(&pre, &grasp, &cell, jump, 16.0, &mut |_, _| {}).unwrap();
+    assert!(summary.arms_collided, "{summary:?}");
+}
+
+#[test]
 fn a_held_box_slips_less_than_a_centimetre_in_five_seconds() {
     // The box swings for about a second as it leaves the wall and the
     // pusher; the slip is measured over the 5 s after that.
@@ -236,5 +263,8 @@ fn baseline_configs_come_from_toml_and_bad_values_name_their_field() {
     let bad: BaselineConfig = toml::from_str("push_depth = 0.5").unwrap();
     let err = bad.validate().unwrap_err().to_string();
     assert!(err.contains("baseline.push_depth") && err.contains("0.5"), "{err}");
+    let bad: BaselineConfig = toml::from_str("first_reach_s = -1.0").unwrap();
+    let err = bad.validate().unwrap_err().to_string();
+    assert!(err.contains("baseline.first_reach_s") && err.contains("-1"), "{err}");
     assert!(toml::from_str::<BaselineConfig>("push_dept = 0.01").is_err());
 }
