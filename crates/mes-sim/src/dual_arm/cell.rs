@@ -70,6 +70,9 @@ pub struct CellConfig {
     pub torus_radius: f64,
     /// The round wall's radius, m (0.3).
     pub round_wall_radius: f64,
+    /// With `CellSupport::GraspBase`, the block's depth behind its face, m
+    /// (0.30; the grasp arm stands at its middle).
+    pub grasp_base_depth: f64,
 }
 
 impl Default for CellConfig {
@@ -91,6 +94,7 @@ impl Default for CellConfig {
             support: CellSupport::Wall,
             torus_radius: 0.07,
             round_wall_radius: 0.3,
+            grasp_base_depth: 0.30,
         }
     }
 }
@@ -194,6 +198,8 @@ impl CellConfig {
         }
         pos("cell.torus_radius", self.torus_radius, self.box_size[2] / 2.0, 0.3)?;
         pos("cell.round_wall_radius", self.round_wall_radius, 0.05, 5.0)?;
+        // The arm's base (a 6 cm radius) must fit on the block.
+        pos("cell.grasp_base_depth", self.grasp_base_depth, 0.12, 1.0)?;
         if !(1..=20).contains(&self.substeps) {
             return Err(SimError::config("cell.substeps", self.substeps, "must be in [1, 20]"));
         }
@@ -273,10 +279,20 @@ impl Cell {
         let (object, object_colliders) = insert_object(&mut pw, config, groups);
         let half = config.arm_spacing / 2.0;
         let at = |x: f64, [dx, dy, dz]: [f64; 3]| Vector::new((x + dx) as Real, dy as Real, dz as Real);
-        let bases = [
-            Pose::from_parts(at(-half, config.base_offset[0]), Rotation::IDENTITY),
-            Pose::from_parts(at(half, config.base_offset[1]), Rotation::from_rotation_z(std::f32::consts::PI)),
-        ];
+        let grasp_base = match config.support {
+            // On the block, behind the object, facing the table (-y).
+            CellSupport::GraspBase => {
+                let [dx, dy, dz] = config.base_offset[1];
+                let at = Vector::new(
+                    dx as Real,
+                    (config.wall_y + config.grasp_base_depth / 2.0 + dy) as Real,
+                    (config.wall_height + dz) as Real,
+                );
+                Pose::from_parts(at, Rotation::from_rotation_z(-std::f32::consts::FRAC_PI_2))
+            }
+            _ => Pose::from_parts(at(half, config.base_offset[1]), Rotation::from_rotation_z(std::f32::consts::PI)),
+        };
+        let bases = [Pose::from_parts(at(-half, config.base_offset[0]), Rotation::IDENTITY), grasp_base];
         let arms = [(pregrasp, bases[0]), (grasp, bases[1])].map(|(m, base)| insert_arm(&mut pw, m, base, config));
         let [a, b] = arms;
         Ok(Self { pw, arms: [a?, b?], object, object_colliders, dt })

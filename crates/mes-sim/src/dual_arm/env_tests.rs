@@ -28,6 +28,26 @@ fn every_task_passes_check_env_and_its_catalogue_covers_the_observation() {
 }
 
 #[test]
+fn the_grasp_base_scene_passes_check_env_with_the_grasp_arm_on_the_block() {
+    // The grasp arm stands on the support behind the box, facing the table.
+    let cell = CellConfig { support: CellSupport::GraspBase, wall_height: 0.08, ..CellConfig::default() };
+    let config =
+        DualArmConfig { episode_s: 2.0, cell: cell.clone(), ..DualArmConfig::new(DualArmTask::Cooperative, root()) };
+    let mut e = DualArmEnv::new(config).unwrap();
+    check_env(&mut e, 2).unwrap();
+    let (pre, grasp) = (
+        ArmModel::load(root().join("assets/dual_arm/panda_pregrasp.urdf")).unwrap(),
+        ArmModel::load(root().join("assets/dual_arm/panda_grasp.urdf")).unwrap(),
+    );
+    let built = Cell::new(&pre, &grasp, &cell, 1.0 / 400.0).unwrap();
+    let base = built.base_pose(Side::Grasp);
+    let expected = [0.0, cell.wall_y + cell.grasp_base_depth / 2.0, cell.wall_height];
+    assert!(base.translation.to_array().iter().zip(expected).all(|(a, b)| (*a as f64 - b).abs() < 1e-6), "{base:?}");
+    let forward = base.rotation * rapier3d::prelude::Vector::X;
+    assert!((forward.y + 1.0).abs() < 1e-6, "the arm faces {forward:?}");
+}
+
+#[test]
 fn the_paper_state_spaces_are_in_the_catalogue() {
     let e = env(DualArmTask::Grasp);
     // S_grasp: 9 joint positions; S_pregrasp: 7 joint positions and the pitch.
@@ -174,6 +194,7 @@ fn the_test_scenes_build_rest_still_and_record() {
         (CellObject::Torus, CellSupport::Wall),
         (CellObject::Box, CellSupport::RoundWall),
         (CellObject::Torus, CellSupport::RoundWall),
+        (CellObject::Box, CellSupport::GraspBase),
     ] {
         let config = CellConfig { object, support, ..CellConfig::default() };
         let (mut cell, _) = ready_cell(&pre, &grasp, &config).unwrap();

@@ -28,6 +28,11 @@ pub enum CellSupport {
     /// A vertical cylinder of radius `round_wall_radius` touching the plane
     /// y = `wall_y` at x = 0, `wall_height` tall.
     RoundWall,
+    /// The grasp arm's base (section 5.5, Figure 12 right): a block the
+    /// wall's length and height, `grasp_base_depth` deep behind the plane
+    /// y = `wall_y`, with the grasp arm standing on it behind the object
+    /// instead of across the table.
+    GraspBase,
 }
 
 /// Capsules in a torus: enough that the ring's sides are round to the
@@ -57,8 +62,9 @@ pub(super) fn insert_support(
 ) {
     let h = config.wall_height / 2.0;
     match config.support {
-        CellSupport::Wall => {
-            let half = [(config.wall_end_x + wall_start_x) / 2.0, 0.02, h];
+        CellSupport::Wall | CellSupport::GraspBase => {
+            let depth = if config.support == CellSupport::Wall { 0.04 } else { config.grasp_base_depth };
+            let half = [(config.wall_end_x + wall_start_x) / 2.0, depth / 2.0, h];
             let b = ColliderBuilder::cuboid(half[0] as Real, half[1] as Real, half[2] as Real);
             pw.colliders.insert(fixed(
                 b,

@@ -201,9 +201,9 @@ fn taken_at_its_end_beside_the_pusher_the_box_is_lifted_with_no_arm_overlap() {
 }
 
 #[test]
-fn the_test_scenes_torus_and_round_wall_are_lifted_by_their_shipped_baselines() {
+fn the_test_scenes_are_lifted_by_their_shipped_baselines() {
     // Section 5.5's scenes on their nominal cells (`xtask play --seed 0`),
-    // each with the baseline config shipped for it: both succeed with no
+    // each with the baseline config shipped for it: each succeeds with no
     // arm overlap, and without `first_reach_s` the torus's pusher swings
     // through the waiting hand in seed 4 (the reason the field exists).
     let (pre, grasp) = models();
@@ -212,6 +212,7 @@ fn the_test_scenes_torus_and_round_wall_are_lifted_by_their_shipped_baselines() 
     for (scene, pair) in [
         ("scenes/torus_low_wall.toml", "baseline/torus.toml"),
         ("scenes/round_wall_low.toml", "baseline/near_end.toml"),
+        ("scenes/grasp_base.toml", "baseline/grasp_base.toml"),
     ] {
         let cell: CellConfig = toml::from_str(&read(scene)).unwrap();
         let baseline: BaselineConfig = toml::from_str(&read(pair)).unwrap();
