@@ -33,11 +33,13 @@ pub struct PlayArgs {
     /// Gait parameters for `baseline-trot` (a TOML `TrotConfig`).
     #[arg(long)]
     trot: Option<PathBuf>,
-    /// Parameters of the dual arm's `baseline` (a TOML `BaselineConfig`).
+    /// Parameters of the dual arm's `baseline` (a TOML `BaselineConfig`;
+    /// default `configs/dual_arm/baseline/near_end.toml`).
     #[arg(long)]
     baseline: Option<PathBuf>,
     /// The dual arm's cell (a TOML `CellConfig`, e.g.
-    /// `configs/dual_arm/scenes/torus.toml`); `--seed` > 0 randomises around it.
+    /// `configs/dual_arm/scenes/torus_low_wall.toml`; default
+    /// `configs/dual_arm/scenes/low_wall.toml`); `--seed` > 0 randomises around it.
     #[arg(long)]
     cell: Option<PathBuf>,
     #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]

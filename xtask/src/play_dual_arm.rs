@@ -38,9 +38,15 @@ pub fn models() -> Result<(ArmModel, ArmModel)> {
     Ok((ArmModel::load(dir.join("panda_pregrasp.urdf"))?, ArmModel::load(dir.join("panda_grasp.urdf"))?))
 }
 
-/// A TOML file's value, or the default without a file.
-fn read_toml<T: serde::de::DeserializeOwned + Default>(path: Option<&Path>) -> Result<T> {
-    let Some(path) = path else { return Ok(T::default()) };
+/// What `--controller baseline` plays without `--baseline` and `--cell`
+/// (relative to the workspace): the hand-over whose arms stay apart, on the
+/// 8 cm wall. The raised-edge grasp on the 20 cm wall, which goes through
+/// the pusher's wrist, is `baseline/raised_edge.toml` on `scenes/wall.toml`.
+pub const DEFAULT_BASELINE: &str = "configs/dual_arm/baseline/near_end.toml";
+pub const DEFAULT_CELL: &str = "configs/dual_arm/scenes/low_wall.toml";
+
+/// A TOML file's value.
+fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     toml::from_str(&text).with_context(|| format!("{}", path.display()))
 }
@@ -84,31 +90,34 @@ impl CellRecorder {
 }
 
 pub fn run(p: &DualArmPlay<'_>) -> Result<()> {
-    let (title, config, summary, trace, recording) = match (p.controller, p.checkpoint) {
+    let (title, config, baseline, summary, trace, recording) = match (p.controller, p.checkpoint) {
         (Some(controller), None) => play_baseline(p, controller)?,
         (None, Some(ck)) => play_policy(p, ck)?,
         _ => bail!("--robot dual-arm plays exactly one of --controller baseline and --checkpoint"),
     };
-    report(p, &title, &config, &summary, &trace, &recording)
+    report(p, &title, &config, baseline.as_ref(), &summary, &trace, &recording)
 }
 
-type Played = (String, CellConfig, DualArmSummary, Vec<DualArmSample>, Recording);
+type Played = (String, CellConfig, Option<BaselineConfig>, DualArmSummary, Vec<DualArmSample>, Recording);
 
 fn play_baseline(p: &DualArmPlay<'_>, controller: &str) -> Result<Played> {
     if controller != "baseline" {
         bail!("--controller {controller:?}: the dual arm's controller is `baseline`");
     }
     let (pre, grasp) = models()?;
-    let baseline: BaselineConfig = read_toml(p.baseline)?;
-    baseline.validate().map_err(|e| e.in_file(p.baseline.map_or("--baseline".into(), |f| f.display().to_string())))?;
-    let nominal: CellConfig = read_toml(p.cell)?;
-    nominal.validate().map_err(|e| e.in_file(p.cell.map_or("--cell".into(), |f| f.display().to_string())))?;
+    let or_default =
+        |given: Option<&Path>, default: &str| given.map_or_else(|| workspace_root().join(default), Path::to_path_buf);
+    let (baseline_file, cell_file) = (or_default(p.baseline, DEFAULT_BASELINE), or_default(p.cell, DEFAULT_CELL));
+    let baseline: BaselineConfig = read_toml(&baseline_file)?;
+    baseline.validate().map_err(|e| e.in_file(baseline_file.display().to_string()))?;
+    let nominal: CellConfig = read_toml(&cell_file)?;
+    nominal.validate().map_err(|e| e.in_file(cell_file.display().to_string()))?;
     let config = if p.seed == 0 { nominal } else { nominal.randomise(p.seed, &CellRanges::default()) };
     let title = "dual-arm baseline".to_owned();
     let mut rec = CellRecorder::default();
     let (summary, trace) =
         run_baseline(&pre, &grasp, &config, baseline, p.seconds, &mut |cell, s| rec.observe(&title, cell, s))?;
-    Ok((title, config, summary, trace, rec.finish()?))
+    Ok((title, config, Some(baseline), summary, trace, rec.finish()?))
 }
 
 /// A trained policy, deterministic (the mean action), in its run's env
@@ -162,13 +171,14 @@ fn play_policy(p: &DualArmPlay<'_>, ck: &Path) -> Result<Played> {
         }
     }
     let cell = env.config().cell.clone();
-    Ok((title, cell, summarise(&trace, unstable), trace, rec.finish()?))
+    Ok((title, cell, None, summarise(&trace, unstable), trace, rec.finish()?))
 }
 
 fn report(
     p: &DualArmPlay<'_>,
     title: &str,
     config: &CellConfig,
+    baseline: Option<&BaselineConfig>,
     summary: &DualArmSummary,
     trace: &[DualArmSample],
     recording: &Recording,
@@ -176,6 +186,9 @@ fn report(
     let mut json = serde_json::to_value(summary)?;
     json["seed"] = p.seed.into();
     json["cell"] = serde_json::to_value(config)?;
+    if let Some(b) = baseline {
+        json["baseline"] = serde_json::to_value(b)?;
+    }
     json["controller"] = title.into();
     if let Some(out) = p.out {
         std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;

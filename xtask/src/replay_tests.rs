@@ -173,6 +173,9 @@ fn a_dual_arm_rollout_records_both_arms_and_the_box() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["success"], false, "2 s is too short to lift the box");
+    // Without --baseline and --cell: the shipped near-end pair on the low wall.
+    assert_eq!(summary["baseline"]["grasp_at"], "near_end");
+    assert_eq!(summary["cell"]["wall_height"], 0.08);
     assert!(std::fs::metadata(&page).unwrap().len() > 10_000);
     assert!(std::fs::read_to_string(out.join("trace.csv")).unwrap().lines().count() == 52);
     let _ = std::fs::remove_dir_all(&dir);
