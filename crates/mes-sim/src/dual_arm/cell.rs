@@ -467,6 +467,12 @@ impl Cell {
         (pose, c.shape())
     }
 
+    /// For tests that break the physics on purpose.
+    #[cfg(test)]
+    pub(crate) fn physics_mut(&mut self) -> &mut PhysicsWorld {
+        &mut self.pw
+    }
+
     /// A recorder of this cell (call after placing the arms): both arms'
     /// links, the box as the object, table and wall once.
     pub fn recorder(&self, title: &str, series: &[(&str, &str, &str)]) -> Result<crate::Recorder, SimError> {

@@ -166,6 +166,12 @@ impl DualArmEnv {
         &self.cell
     }
 
+    /// For tests that break the physics on purpose.
+    #[cfg(test)]
+    pub(crate) fn cell_mut(&mut self) -> &mut Cell {
+        &mut self.cell
+    }
+
     pub fn measurement(&self) -> &DualArmMeasurement {
         &self.m
     }

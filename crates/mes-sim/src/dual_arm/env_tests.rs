@@ -48,6 +48,23 @@ fn the_grasp_base_scene_passes_check_env_with_the_grasp_arm_on_the_block() {
 }
 
 #[test]
+fn an_exploding_simulation_ends_the_episode_as_unstable() {
+    for task in TASKS {
+        let mut e = env(task);
+        e.reset(Some(3));
+        let object = e.cell().object();
+        // The box flung along the wall at 200 m/s (clear of both arms and the
+        // pusher's ball): the cell's runaway check ends it, not a panic.
+        e.cell_mut().physics_mut().bodies[object].set_linvel(rapier3d::prelude::Vector::new(200.0, 0.0, 0.0), true);
+        let s = e.step(&vec![0.0; task.action_dim()]);
+        assert!(s.terminated && s.info.unstable && s.reward == 0.0, "{task:?}: {:?}", s.info);
+        assert!(s.obs.iter().all(|x| x.is_finite()), "{task:?}");
+        e.reset(Some(4));
+        assert!(!e.step(&vec![0.0; task.action_dim()]).info.unstable, "{task:?}: the next reset recovers");
+    }
+}
+
+#[test]
 fn the_paper_state_spaces_are_in_the_catalogue() {
     let e = env(DualArmTask::Grasp);
     // S_grasp: 9 joint positions; S_pregrasp: 7 joint positions and the pitch.
