@@ -12,11 +12,11 @@ use rand_distr::{Distribution, StandardNormal};
 use rapier3d::prelude::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::arm::{ARM_JOINTS, ArmModel};
-use super::baseline::{BaselineDualArm, ToolMapper, ToolTarget, iso, tilted_box_pose};
+use super::baseline::{BaselineDualArm, Phase, ToolMapper, ToolTarget, iso, tilted_box_pose};
 use super::catalogue;
 use super::cell::{Cell, CellRanges, Side};
 use super::control::ArmControl;
-use super::env_config::DualArmConfig;
+use super::env_config::{DualArmConfig, GraspStart};
 use super::rollout::ready_cell;
 use super::task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};
 use crate::SimError;
@@ -234,6 +234,20 @@ impl DualArmEnv {
         Ok(())
     }
 
+    /// The scripted hand's approach to its standoff, the pusher holding.
+    fn pre_approach(&mut self) -> Result<(), SimError> {
+        let steps = (self.config.baseline.approach_s * 25.0).ceil() as usize + 1;
+        for _ in 0..steps {
+            if self.grasper.phase() != Phase::Approach {
+                break;
+            }
+            let pusher = ToolTarget { pose: self.partner.pusher_target(&self.cell), fingers: [0.0; 2] };
+            let [_, hand] = self.grasper.targets(&self.cell);
+            self.drive(&[pusher, hand])?;
+        }
+        Ok(())
+    }
+
     fn measure(&mut self) {
         self.tools = self.tool_poses();
         let tools = self.tools;
@@ -429,6 +443,13 @@ impl Env for DualArmEnv {
         self.object_start = iso(&self.cell.object_pose()).translation.vector;
         self.steps = 0;
         if !self.dead && self.config.task == DualArmTask::Grasp && self.pre_tilt().is_err() {
+            self.dead = true;
+        }
+        if !self.dead
+            && self.config.task == DualArmTask::Grasp
+            && self.config.grasp_start == GraspStart::Standoff
+            && self.pre_approach().is_err()
+        {
             self.dead = true;
         }
         self.tools = self.tool_poses();

@@ -52,6 +52,24 @@ pub struct DualArmConfig {
     /// `p_d` on the box (`grasp_x`, `grasp_depth`).
     #[serde(default)]
     pub baseline: BaselineConfig,
+    /// Where the grasp task's hand starts (`Rest`).
+    #[serde(default)]
+    pub grasp_start: GraspStart,
+}
+
+/// Where the grasp task's episode starts the hand, once the box is tilted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspStart {
+    /// At the grasp arm's ready pose, 0.3-0.6 m from the box.
+    #[default]
+    Rest,
+    /// Where the scripted hand's approach ends (`BaselineDualArm`, phase
+    /// `Insert`): 10 cm out along the approach from the grasp pose. Beyond
+    /// the paper. From rest, the straight path to the grasp pose crosses the
+    /// pusher's elbow (the action centre ends every episode tried, 0.55 s
+    /// in, with the arms overlapping). The baseline's approach goes round it.
+    Standoff,
 }
 
 fn default_episode_s() -> f64 {
@@ -134,6 +152,7 @@ impl DualArmConfig {
             lift_target_m: default_lift_target_m(),
             topple_deg: default_topple_deg(),
             baseline: BaselineConfig::default(),
+            grasp_start: GraspStart::Rest,
         }
     }
 

@@ -65,6 +65,47 @@ fn an_exploding_simulation_ends_the_episode_as_unstable() {
 }
 
 #[test]
+fn a_standoff_start_puts_the_hand_where_the_scripted_approach_ends() {
+    let config = |grasp_start| DualArmConfig {
+        grasp_start,
+        pitch_target_deg: 55.0,
+        cell: CellConfig { wall_height: 0.08, ..CellConfig::default() },
+        baseline: toml::from_str(
+            &std::fs::read_to_string(root().join("configs/dual_arm/baseline/near_end.toml")).unwrap(),
+        )
+        .unwrap(),
+        ..DualArmConfig::new(DualArmTask::Grasp, root())
+    };
+    let gap = |grasp_start| {
+        let mut e = DualArmEnv::new(config(grasp_start)).unwrap();
+        e.reset(Some(0));
+        let m = e.measurement();
+        let d: f64 = (0..3).map(|i| (m.grasp_tool[i] - m.grasp_goal[i]).powi(2)).sum::<f64>().sqrt();
+        (d, e)
+    };
+    let (rest, _) = gap(GraspStart::Rest);
+    let (standoff, mut e) = gap(GraspStart::Standoff);
+    // 10 cm out along the approach, to within the PD's lag.
+    assert!((standoff - 0.10).abs() < 0.02 && rest > 0.25, "rest {rest} m, standoff {standoff} m");
+    // The scripted hand goes on from there and takes the box.
+    let mut grasped = false;
+    for _ in 0..150 {
+        let a = e.scripted_action().unwrap();
+        let s = e.step(&a);
+        grasped |= e.measurement().finger_contact == [true, true];
+        if s.terminated || s.truncated {
+            break;
+        }
+    }
+    assert!(grasped);
+    let parsed: DualArmConfig =
+        toml::from_str("task = \"grasp\"\nreward = \"configs/rewards/grasp.toml\"\ngrasp_start = \"standoff\"")
+            .unwrap();
+    assert_eq!(parsed.grasp_start, GraspStart::Standoff);
+    assert!(toml::from_str::<DualArmConfig>("task = \"grasp\"\nreward = \"r\"\ngrasp_start = \"above\"").is_err());
+}
+
+#[test]
 fn the_paper_state_spaces_are_in_the_catalogue() {
     let e = env(DualArmTask::Grasp);
     // S_grasp: 9 joint positions; S_pregrasp: 7 joint positions and the pitch.

@@ -23,7 +23,7 @@ pub use baseline::{BaselineConfig, BaselineDualArm, GraspAt, Phase, ToolMapper, 
 pub use cell::{ArmCollisions, Cell, CellConfig, CellRanges, Side};
 pub use control::{ArmControl, arm_joint_configs};
 pub use env::DualArmEnv;
-pub use env_config::{ActionRanges, DualArmConfig, SensorNoise};
+pub use env_config::{ActionRanges, DualArmConfig, GraspStart, SensorNoise};
 pub use rollout::{
     DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline, sample,
     summarise,
