@@ -71,19 +71,11 @@ pub fn run(args: &ShipArgs) -> Result<()> {
     let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)?;
     let kind = state.get("actor_kind").and_then(|k| k.as_str()).unwrap_or("mlp").to_owned();
     let what = if kind == "mlp" { "expert" } else { "MES policy" };
-    let suites = if kind == "mlp" { "<trot|gait_recovery>" } else { "robust" };
-    let env = config.env.quadruped()?;
-    let sim = config.env.sim_config();
-    let observation = serde_json::json!({
-        "vars": mes_env::Catalogue::layout(&env).names().collect::<Vec<_>>(),
-        "obs_dim": mes_env::Env::observation_space(&env).dim(),
-        "act_dim": mes_env::Env::action_space(&env).dim(),
-        "action": "joint targets = nominal_stance + action_scale * a per leg joint (HAA, HFE, KFE), HAA inwards only haa_inward_scale * |a| (mes_sim::ActionMap), clamped to the joint limits",
-        "nominal_stance": sim.control.nominal_stance,
-        "action_scale": sim.control.action_scale,
-        "haa_inward_scale": sim.control.haa_inward_scale,
-        "scaling": "observations are scaled by mes_sim::catalogue::SCALES",
-    });
+    let (observation, use_lines) = if config.env.name == "dual_arm" {
+        dual_arm_observation(&config, &args.out)?
+    } else {
+        quadruped_observation(&config, &kind, &args.out)?
+    };
     std::fs::write(args.out.join("observation.json"), serde_json::to_string_pretty(&observation)? + "\n")?;
     let commit = git_commit().unwrap_or_else(|| "unknown".into());
     let readme = format!(
@@ -92,8 +84,7 @@ pub fn run(args: &ShipArgs) -> Result<()> {
          (epoch {epoch}, {steps} env steps) with `cargo xtask ship`.\n\n\
          Files: the checkpoint (`state.json`, `config.toml`, actor, critics, optimiser state; no replay \
          buffer), `observation.json` (observation variables, action mapping).\n\n\
-         - Evaluate: `cargo xtask evaluate --checkpoint {out} --suite {suites}`\n\
-         - Watch: `cargo xtask play --checkpoint {out} --out DIR`\n\
+         {use_lines}\
          - Train on: `cargo xtask train --resume-from {out} --out runs/<name>` (a fresh replay buffer is \
            refilled first, so this is not bit-identical to the original run)\n\n{note}\n",
         name = args.out.file_name().map_or("expert".into(), |n| n.to_string_lossy().into_owned()),
@@ -111,6 +102,56 @@ pub fn run(args: &ShipArgs) -> Result<()> {
         serde_json::json!({"shipped": args.out.display().to_string(), "from": ck.display().to_string(), "files": copied})
     );
     Ok(())
+}
+
+/// The quadruped's observation variables and action mapping, and the
+/// README's evaluate and watch lines.
+fn quadruped_observation(config: &RunConfig, kind: &str, out: &Path) -> Result<(serde_json::Value, String)> {
+    let suites = if kind == "mlp" { "<trot|gait_recovery>" } else { "robust" };
+    let env = config.env.quadruped()?;
+    let sim = config.env.sim_config();
+    let observation = serde_json::json!({
+        "vars": mes_env::Catalogue::layout(&env).names().collect::<Vec<_>>(),
+        "obs_dim": mes_env::Env::observation_space(&env).dim(),
+        "act_dim": mes_env::Env::action_space(&env).dim(),
+        "action": "joint targets = nominal_stance + action_scale * a per leg joint (HAA, HFE, KFE), HAA inwards only haa_inward_scale * |a| (mes_sim::ActionMap), clamped to the joint limits",
+        "nominal_stance": sim.control.nominal_stance,
+        "action_scale": sim.control.action_scale,
+        "haa_inward_scale": sim.control.haa_inward_scale,
+        "scaling": "observations are scaled by mes_sim::catalogue::SCALES",
+    });
+    let out = out.display();
+    let lines = format!(
+        "- Evaluate: `cargo xtask evaluate --checkpoint {out} --suite {suites}`\n\
+         - Watch: `cargo xtask play --checkpoint {out} --out DIR`\n"
+    );
+    Ok((observation, lines))
+}
+
+/// A dual-arm expert's observation (the run's selected variables) and action.
+fn dual_arm_observation(config: &RunConfig, out: &Path) -> Result<(serde_json::Value, String)> {
+    let env = config.env.dual_arm()?;
+    let layout = mes_env::Catalogue::layout(&env);
+    let (vars, obs_dim) = match &config.env.select {
+        Some(vars) => (vars.clone(), layout.select(vars)?.0.dim()),
+        None => (layout.names().map(str::to_owned).collect(), layout.dim()),
+    };
+    let task = config.env.dual_arm.as_ref().map_or("?", |d| d.task.name());
+    let observation = serde_json::json!({
+        "task": task,
+        "vars": vars,
+        "obs_dim": obs_dim,
+        "act_dim": mes_env::Env::action_space(&env).dim(),
+        "action": "per arm the tool pose: nominal position + position_m * a[0..3], rotation vector rotation_rad * a[3..6] applied to the nominal orientation (world frame); the grasp arm then each finger's opening, -1 closed to 1 open; DLS IK to joint targets at 25 Hz",
+        "position_m": env.config().action.position_m,
+        "rotation_rad": env.config().action.rotation_rad,
+        "scaling": "observations are scaled by mes_sim::dual_arm::catalogue",
+    });
+    let lines = format!(
+        "- Watch: `cargo xtask play --robot dual-arm --checkpoint {} --seconds 6 --seed S --out DIR`\n",
+        out.display()
+    );
+    Ok((observation, lines))
 }
 
 fn git_commit() -> Option<String> {
