@@ -167,6 +167,7 @@ pub fn save_bytes<N: Persist>(net: &N, extra: &[(&str, &str)]) -> Result<Vec<u8>
     ]);
     meta.extend(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())));
     safetensors::serialize(views, Some(meta))
+        .map(sorted_metadata)
         .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })
 }
 
@@ -182,7 +183,42 @@ pub fn tensors_to_bytes(tensors: &[(String, &Tensor<f32>)], meta: &[(&str, &str)
         .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })?;
     let meta = meta.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
     safetensors::serialize(views, Some(meta))
+        .map(sorted_metadata)
         .map_err(|e| NnError::Format { path: PathBuf::new(), message: e.to_string() })
+}
+
+/// The file with its header's `__metadata__` keys in sorted order.
+/// safetensors takes the metadata as a `HashMap` and writes it in that
+/// map's random order, so the same weights gave different bytes from run
+/// to run. The header is compact JSON; the same entries in another order
+/// have the same length, so it is rewritten in place. Anything unexpected
+/// leaves the file as it was.
+fn sorted_metadata(mut bytes: Vec<u8>) -> Vec<u8> {
+    let Some(n) = bytes.get(..8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize) else {
+        return bytes;
+    };
+    let Some(header) = bytes.get(8..8 + n).and_then(|h| std::str::from_utf8(h).ok()) else { return bytes };
+    let text = header.trim_end();
+    let Ok(serde_json::Value::Object(mut top)) = serde_json::from_str::<serde_json::Value>(text) else { return bytes };
+    let Some(serde_json::Value::Object(meta)) = top.get("__metadata__") else { return bytes };
+    let sorted: std::collections::BTreeMap<String, serde_json::Value> =
+        meta.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    let Ok(sorted) = serde_json::to_value(sorted) else { return bytes };
+    // Rebuilt in the crate's own order, `__metadata__` first.
+    let mut out = serde_json::Map::new();
+    out.insert("__metadata__".into(), sorted);
+    for (k, v) in std::mem::take(&mut top) {
+        if k != "__metadata__" {
+            out.insert(k, v);
+        }
+    }
+    match serde_json::to_string(&out) {
+        Ok(new) if new.len() == text.len() && serde_json::from_str::<serde_json::Value>(&new).is_ok() => {
+            bytes[8..8 + new.len()].copy_from_slice(new.as_bytes());
+            bytes
+        }
+        _ => bytes,
+    }
 }
 
 /// Reads a file written by [`tensors_to_bytes`]: its tensors by name and its metadata.

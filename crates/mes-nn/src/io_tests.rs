@@ -114,3 +114,24 @@ fn a_config_bigger_than_the_file_is_an_error_not_an_abort() {
     let err = load_bytes::<MelaNet>(&save_bytes(&m, &[("config", &config)]).unwrap(), Path::new(P)).unwrap_err();
     assert!(err.to_string().contains("expert 0's sizes [3, 100000000, 2]"), "{err}");
 }
+
+#[test]
+fn the_same_weights_give_the_same_bytes() {
+    // The metadata's order used to follow a HashMap's random state: two
+    // saves of one network differed (8 tries make a random order show).
+    let net = mela();
+    let first = save_bytes(&net, &[("epoch", "3"), ("note", "x")]).unwrap();
+    for _ in 0..8 {
+        assert_eq!(save_bytes(&net, &[("epoch", "3"), ("note", "x")]).unwrap(), first);
+    }
+    let t = Tensor::<f32>::zeros(2, 3);
+    let named = [("a".to_string(), &t), ("b".to_string(), &t)];
+    let meta = [("k1", "v1"), ("k2", "v2"), ("k3", "v3")];
+    let first = tensors_to_bytes(&named, &meta).unwrap();
+    for _ in 0..8 {
+        assert_eq!(tensors_to_bytes(&named, &meta).unwrap(), first);
+    }
+    // And they still read back.
+    let back: MelaNet<f32> = load_bytes(&save_bytes(&net, &[]).unwrap(), std::path::Path::new("x")).unwrap();
+    assert_eq!(back.params()[0].data(), net.params()[0].data());
+}
