@@ -19,6 +19,7 @@
 //! threads; each depends only on its seed, and results are kept in order,
 //! so the numbers do not depend on `--threads`.
 
+mod grasp;
 mod robust;
 mod suites;
 #[cfg(test)]
@@ -51,6 +52,9 @@ pub enum Suite {
     /// standing; success is upright within 5 s, then trotting at the
     /// reference speed (within 0.15 m/s) without falling again.
     Robust,
+    /// A dual-arm grasp-task run on held-out cells: both fingers on the box
+    /// at the end of a full-length episode (`evaluate/grasp.rs`).
+    Grasp,
 }
 
 impl Suite {
@@ -59,6 +63,7 @@ impl Suite {
             Suite::Trot => "trot",
             Suite::GaitRecovery => "gait_recovery",
             Suite::Robust => "robust",
+            Suite::Grasp => "grasp",
         }
     }
 
@@ -67,6 +72,8 @@ impl Suite {
             Suite::Trot => 10.0,
             Suite::GaitRecovery => 5.0,
             Suite::Robust => ROBUST_EPISODE_S,
+            // The run's own episode length; not used to build an env here.
+            Suite::Grasp => 6.0,
         }
     }
 
@@ -75,6 +82,7 @@ impl Suite {
             Suite::Trot => 20,
             Suite::GaitRecovery => 50,
             Suite::Robust => 40,
+            Suite::Grasp => 60,
         }
     }
 }
@@ -204,7 +212,8 @@ pub struct EvaluateArgs {
     pub checkpoint: PathBuf,
     #[arg(long, value_enum)]
     pub suite: Suite,
-    /// Episodes, at least 1 (default: 20 for trot, 50 for gait_recovery).
+    /// Episodes, at least 1 (default: 20 for trot, 50 for gait_recovery,
+    /// 40 for robust, 60 for grasp).
     #[arg(long, value_parser = crate::cli::parse_count, allow_hyphen_values = true)]
     pub episodes: Option<usize>,
     /// Picks the held-out episode seeds: episode i resets with
@@ -238,9 +247,11 @@ pub fn held_out_seed(seed: u64, i: u64) -> u64 {
     (seed ^ 0x6A09_E667_F3BC_C909).wrapping_mul(0x94D0_49BB_1331_11EB).wrapping_add(i)
 }
 
-/// The task a suite runs, from the run's task where it has that skill.
-fn suite_task(suite: Suite, task: Option<&TaskConfig>) -> TaskConfig {
-    match (suite, task) {
+/// The quadruped task a suite runs, from the run's task where it has that
+/// skill; `None` for the dual arm's grasp suite.
+fn suite_task(suite: Suite, task: Option<&TaskConfig>) -> Option<TaskConfig> {
+    Some(match (suite, task) {
+        (Suite::Grasp, _) => return None,
         (Suite::Trot, Some(t @ TaskConfig::Trot { .. })) => t.clone(),
         (Suite::Trot, Some(TaskConfig::RobustLocomotion { locomotion_reward, reference, .. })) => {
             TaskConfig::Trot { reward: locomotion_reward.clone(), reference: reference.clone() }
@@ -279,7 +290,7 @@ fn suite_task(suite: Suite, task: Option<&TaskConfig>) -> TaskConfig {
                 starts: RobustStarts::Evaluation,
             }
         }
-    }
+    })
 }
 
 /// The evaluation env of `spec` for `suite` (see the module doc), episodes
@@ -322,7 +333,9 @@ pub fn eval_env_in(
         stage.randomisation_scale = None;
     }
     spec.sim = Some(sim);
-    let task = suite_task(suite, spec.task.as_ref());
+    let Some(task) = suite_task(suite, spec.task.as_ref()) else {
+        bail!("the {} suite plays a dual-arm run, not in a quadruped env", suite.name());
+    };
     let reference = match &task {
         TaskConfig::Trot { reference, .. } | TaskConfig::RobustLocomotion { reference, .. } => {
             let path = if reference.is_absolute() { reference.clone() } else { workspace_root().join(reference) };
@@ -471,6 +484,9 @@ pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {
     if args.threads == 0 {
         bail!("--threads 0: use at least one thread");
     }
+    if args.suite == Suite::Grasp {
+        return grasp::evaluate(args, episodes);
+    }
     let (actor, config, dir) = load_policy(&args.checkpoint)?;
     if config.env.random_inputs > 0 {
         bail!(
@@ -530,6 +546,7 @@ pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {
             })?;
             serde_json::to_string(&head.with(RecoveryReport::from_episodes(&eps)))?
         }
+        Suite::Grasp => bail!("the grasp suite is evaluated by evaluate/grasp.rs"),
         Suite::Robust => {
             let eps = run_episodes(&seeds, args.threads, bar, &|| {
                 let (mut env, reference) = eval_env_in(env_spec, suite, conditions, episode_s)?;

@@ -120,35 +120,81 @@ fn play_baseline(p: &DualArmPlay<'_>, controller: &str) -> Result<Played> {
     Ok((title, config, Some(baseline), summary, trace, rec.finish()?))
 }
 
+/// A trained dual-arm policy acting deterministically (the mean action) on
+/// its run's observation columns.
+pub struct DualArmPolicy {
+    actor: mes_sac::PolicyNet,
+    ws: PolicyWorkspace,
+    columns: Vec<usize>,
+    space: mes_env::BoxSpace,
+    obs: Vec<f32>,
+    raw: Vec<f32>,
+    squashed: Vec<f32>,
+    action: Vec<f32>,
+    pub dir: std::path::PathBuf,
+}
+
+impl DualArmPolicy {
+    /// The checkpoint's policy and its run's env, episodes at least
+    /// `episode_s` long where given.
+    pub fn load(ck: &Path, episode_s: Option<f64>) -> Result<(Self, mes_sim::dual_arm::DualArmEnv)> {
+        let (actor, config, dir) = crate::evaluate::load_policy(ck)?;
+        if config.env.name != "dual_arm" || config.env.random_inputs > 0 {
+            bail!(
+                "{}: `env.name` = {:?}: this plays runs on the dual_arm env without random inputs",
+                dir.display(),
+                config.env.name
+            );
+        }
+        let mut spec = config.env.clone();
+        if let (Some(d), Some(s)) = (spec.dual_arm.as_mut(), episode_s) {
+            d.episode_s = d.episode_s.max(s);
+        }
+        let env = spec.dual_arm()?;
+        let columns = match &spec.select {
+            Some(vars) => mes_env::Catalogue::layout(&env).columns(vars)?,
+            None => (0..env.observation_space().dim()).collect(),
+        };
+        let space = env.action_space().clone();
+        crate::play::check_actor_fits(&actor, columns.len(), space.dim(), &dir)?;
+        let d = space.dim();
+        let ws = PolicyWorkspace::new(&actor);
+        let policy = Self {
+            actor,
+            ws,
+            obs: Vec::with_capacity(columns.len()),
+            columns,
+            space,
+            raw: vec![0.0; 2 * d],
+            squashed: vec![0.0; d],
+            action: vec![0.0; d],
+            dir,
+        };
+        Ok((policy, env))
+    }
+
+    /// The action for the env's full observation `full`.
+    pub fn act(&mut self, full: &[f32]) -> &[f32] {
+        self.obs.clear();
+        self.obs.extend(self.columns.iter().map(|&c| full[c]));
+        forward_one(&self.actor, &self.obs, &mut self.ws, &mut self.raw);
+        let d = self.action.len();
+        for (s, x) in self.squashed.iter_mut().zip(&self.raw[..d]) {
+            *s = x.tanh();
+        }
+        scale_action(&self.squashed, self.space.low(), self.space.high(), &mut self.action);
+        &self.action
+    }
+}
+
 /// A trained policy, deterministic (the mean action), in its run's env
 /// reset with `--seed` (the env draws the cell and the noise from it).
 fn play_policy(p: &DualArmPlay<'_>, ck: &Path) -> Result<Played> {
     if p.baseline.is_some() || p.cell.is_some() {
         bail!("--baseline and --cell belong to --controller baseline; a policy plays in its run's env");
     }
-    let (actor, config, dir) = crate::evaluate::load_policy(ck)?;
-    if config.env.name != "dual_arm" || config.env.random_inputs > 0 {
-        bail!(
-            "{}: `env.name` = {:?}: --robot dual-arm plays runs on the dual_arm env without random inputs",
-            dir.display(),
-            config.env.name
-        );
-    }
-    let mut spec = config.env.clone();
-    if let Some(d) = spec.dual_arm.as_mut() {
-        d.episode_s = d.episode_s.max(p.seconds + 1.0);
-    }
-    let mut env = spec.dual_arm()?;
-    let columns = match &spec.select {
-        Some(vars) => mes_env::Catalogue::layout(&env).columns(vars)?,
-        None => (0..env.observation_space().dim()).collect(),
-    };
-    let space = env.action_space().clone();
-    crate::play::check_actor_fits(&actor, columns.len(), space.dim(), &dir)?;
-    let mut ws = PolicyWorkspace::new(&actor);
-    let d = space.dim();
-    let (mut raw, mut a) = (vec![0.0f32; 2 * d], vec![0.0f32; d]);
-    let title = format!("policy {}", dir.display());
+    let (mut policy, mut env) = DualArmPolicy::load(ck, Some(p.seconds + 1.0))?;
+    let title = format!("policy {}", policy.dir.display());
     let mut rec = CellRecorder::default();
     let mut full = env.reset(Some(p.seed));
     let z0 = env.cell().object_pose().translation.z as f64;
@@ -156,11 +202,7 @@ fn play_policy(p: &DualArmPlay<'_>, ck: &Path) -> Result<Played> {
     rec.observe(&title, env.cell(), &trace[0]);
     let mut unstable = false;
     for k in 1..=(p.seconds * 25.0).round() as usize {
-        let obs: Vec<f32> = columns.iter().map(|&c| full[c]).collect();
-        forward_one(&actor, &obs, &mut ws, &mut raw);
-        let squashed: Vec<f32> = raw[..d].iter().map(|x| x.tanh()).collect();
-        scale_action(&squashed, space.low(), space.high(), &mut a);
-        let step = env.step(&a);
+        let step = env.step(policy.act(&full));
         let s = sample(env.cell(), k as f64 / 25.0, "policy", env.ik_error(), z0);
         rec.observe(&title, env.cell(), &s);
         trace.push(s);
