@@ -380,19 +380,18 @@ pub fn load_policy(dir: &Path) -> Result<(PolicyNet, RunConfig, PathBuf)> {
     Ok((actor, config, ck))
 }
 
-/// The deterministic policy `tanh(mu(s))` mapped to the env's action box;
-/// `columns` picks the actor's inputs from the env's observation
-/// (`env.select`).
-fn network_policy<'a>(
+/// The deterministic (mean) action of `actor` on the `columns` of an
+/// observation (all of it with `None`), scaled into `space`.
+pub fn mean_action<'a>(
     actor: &'a PolicyNet,
-    env: &QuadrupedEnv,
+    space: &mes_env::BoxSpace,
     columns: Option<Vec<usize>>,
-) -> impl FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32> + use<'a> {
-    let space = env.action_space().clone();
+) -> impl FnMut(&[f32]) -> Vec<f32> + use<'a> {
+    let space = space.clone();
     let d = space.dim();
     let mut ws = PolicyWorkspace::new(actor);
     let (mut raw, mut squashed, mut picked) = (vec![0.0f32; 2 * d], vec![0.0f32; d], Vec::new());
-    move |_, obs| {
+    move |obs| {
         let input = match &columns {
             Some(c) => {
                 picked.clear();
@@ -409,6 +408,16 @@ fn network_policy<'a>(
         scale_action(&squashed, space.low(), space.high(), &mut a);
         a
     }
+}
+
+/// [`mean_action`] in the quadruped's episode loops.
+fn network_policy<'a>(
+    actor: &'a PolicyNet,
+    env: &QuadrupedEnv,
+    columns: Option<Vec<usize>>,
+) -> impl FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32> + use<'a> {
+    let mut act = mean_action(actor, env.action_space(), columns);
+    move |_, obs| act(obs)
 }
 
 /// The actor's input and output widths where its kind tells them.

@@ -9,7 +9,6 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use mes_env::Env;
-use mes_sac::{PolicyWorkspace, forward_one, scale_action};
 use mes_sim::Recording;
 use mes_sim::dual_arm::{
     ArmModel, BaselineConfig, Cell, CellConfig, CellRanges, DualArmSample, DualArmSummary, run_baseline, sample,
@@ -120,21 +119,15 @@ fn play_baseline(p: &DualArmPlay<'_>, controller: &str) -> Result<Played> {
     Ok((title, config, Some(baseline), summary, trace, rec.finish()?))
 }
 
-/// A trained dual-arm policy acting deterministically (the mean action) on
-/// its run's observation columns.
-pub struct DualArmPolicy {
-    actor: mes_sac::PolicyNet,
-    ws: PolicyWorkspace,
-    columns: Vec<usize>,
-    space: mes_env::BoxSpace,
-    obs: Vec<f32>,
-    raw: Vec<f32>,
-    squashed: Vec<f32>,
-    action: Vec<f32>,
+/// A trained dual-arm policy: its actor, the observation columns it reads
+/// (its run's `env.select`) and its run directory.
+pub struct DualArmRun {
+    pub actor: mes_sac::PolicyNet,
+    pub columns: Vec<usize>,
     pub dir: std::path::PathBuf,
 }
 
-impl DualArmPolicy {
+impl DualArmRun {
     /// The checkpoint's policy and its run's env, episodes at least
     /// `episode_s` long where given.
     pub fn load(ck: &Path, episode_s: Option<f64>) -> Result<(Self, mes_sim::dual_arm::DualArmEnv)> {
@@ -155,35 +148,13 @@ impl DualArmPolicy {
             Some(vars) => mes_env::Catalogue::layout(&env).columns(vars)?,
             None => (0..env.observation_space().dim()).collect(),
         };
-        let space = env.action_space().clone();
-        crate::play::check_actor_fits(&actor, columns.len(), space.dim(), &dir)?;
-        let d = space.dim();
-        let ws = PolicyWorkspace::new(&actor);
-        let policy = Self {
-            actor,
-            ws,
-            obs: Vec::with_capacity(columns.len()),
-            columns,
-            space,
-            raw: vec![0.0; 2 * d],
-            squashed: vec![0.0; d],
-            action: vec![0.0; d],
-            dir,
-        };
-        Ok((policy, env))
+        crate::play::check_actor_fits(&actor, columns.len(), env.action_space().dim(), &dir)?;
+        Ok((Self { actor, columns, dir }, env))
     }
 
-    /// The action for the env's full observation `full`.
-    pub fn act(&mut self, full: &[f32]) -> &[f32] {
-        self.obs.clear();
-        self.obs.extend(self.columns.iter().map(|&c| full[c]));
-        forward_one(&self.actor, &self.obs, &mut self.ws, &mut self.raw);
-        let d = self.action.len();
-        for (s, x) in self.squashed.iter_mut().zip(&self.raw[..d]) {
-            *s = x.tanh();
-        }
-        scale_action(&self.squashed, self.space.low(), self.space.high(), &mut self.action);
-        &self.action
+    /// Its deterministic action on the env's full observation.
+    pub fn policy(&self, env: &mes_sim::dual_arm::DualArmEnv) -> impl FnMut(&[f32]) -> Vec<f32> + use<'_> {
+        crate::evaluate::mean_action(&self.actor, env.action_space(), Some(self.columns.clone()))
     }
 }
 
@@ -193,8 +164,9 @@ fn play_policy(p: &DualArmPlay<'_>, ck: &Path) -> Result<Played> {
     if p.baseline.is_some() || p.cell.is_some() {
         bail!("--baseline and --cell belong to --controller baseline; a policy plays in its run's env");
     }
-    let (mut policy, mut env) = DualArmPolicy::load(ck, Some(p.seconds + 1.0))?;
-    let title = format!("policy {}", policy.dir.display());
+    let (run, mut env) = DualArmRun::load(ck, Some(p.seconds + 1.0))?;
+    let mut act = run.policy(&env);
+    let title = format!("policy {}", run.dir.display());
     let mut rec = CellRecorder::default();
     let mut full = env.reset(Some(p.seed));
     let z0 = env.cell().object_pose().translation.z as f64;
@@ -202,7 +174,7 @@ fn play_policy(p: &DualArmPlay<'_>, ck: &Path) -> Result<Played> {
     rec.observe(&title, env.cell(), &trace[0]);
     let mut unstable = false;
     for k in 1..=(p.seconds * 25.0).round() as usize {
-        let step = env.step(policy.act(&full));
+        let step = env.step(&act(&full));
         let s = sample(env.cell(), k as f64 / 25.0, "policy", env.ik_error(), z0);
         rec.observe(&title, env.cell(), &s);
         trace.push(s);

@@ -148,34 +148,32 @@ fn an_mes_policy_page_plots_every_experts_gate_weight() {
 }
 
 #[test]
-fn the_shipped_grasp_expert_grasps_on_held_out_cells() {
-    // assets/experts/grasp_standoff on three held-out cells (RESULTS: 58 of
-    // seeds 101-160): both fingers on the box at the end, the full 6 s.
+fn the_shipped_grasp_expert_plays_and_grasps() {
+    // assets/experts/grasp_standoff through `play --checkpoint` on held-out
+    // cell 101: its files are there, and the episode runs its full 6 s and
+    // ends with both fingers on the box (its success rate over cells
+    // 101-160 is the grasp suite's, `evaluate/grasp.rs`).
     let dir = std::env::temp_dir().join(format!("mes-grasp-expert-{}", std::process::id()));
     let expert = mes_pipeline::workspace_root().join("assets/experts/grasp_standoff");
     for file in ["README.md", "observation.json", "config.toml", "actor.safetensors", "state.json"] {
         assert!(expert.join(file).exists(), "no {file}");
     }
-    for seed in ["101", "102", "103"] {
-        let out = dir.join(seed);
-        let ck = expert.to_str().unwrap();
-        play(&[
-            "--robot",
-            "dual-arm",
-            "--checkpoint",
-            ck,
-            "--seconds",
-            "6",
-            "--seed",
-            seed,
-            "--out",
-            out.to_str().unwrap(),
-        ]);
-        let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-        assert_eq!(summary["grasped"], true, "seed {seed}: {summary}");
-        assert_eq!(summary["duration_s"], 6.0, "seed {seed}: {summary}");
-    }
+    let ck = expert.to_str().unwrap();
+    play(&[
+        "--robot",
+        "dual-arm",
+        "--checkpoint",
+        ck,
+        "--seconds",
+        "6",
+        "--seed",
+        "101",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!((&summary["grasped"], &summary["duration_s"]), (&true.into(), &6.0.into()), "{summary}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

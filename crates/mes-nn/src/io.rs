@@ -194,26 +194,20 @@ pub fn tensors_to_bytes(tensors: &[(String, &Tensor<f32>)], meta: &[(&str, &str)
 /// have the same length, so it is rewritten in place. Anything unexpected
 /// leaves the file as it was.
 fn sorted_metadata(mut bytes: Vec<u8>) -> Vec<u8> {
+    use serde_json::{Map, Value};
     let Some(n) = bytes.get(..8).map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize) else {
         return bytes;
     };
-    let Some(header) = bytes.get(8..8 + n).and_then(|h| std::str::from_utf8(h).ok()) else { return bytes };
-    let text = header.trim_end();
-    let Ok(serde_json::Value::Object(mut top)) = serde_json::from_str::<serde_json::Value>(text) else { return bytes };
-    let Some(serde_json::Value::Object(meta)) = top.get("__metadata__") else { return bytes };
-    let sorted: std::collections::BTreeMap<String, serde_json::Value> =
-        meta.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-    let Ok(sorted) = serde_json::to_value(sorted) else { return bytes };
-    // Rebuilt in the crate's own order, `__metadata__` first.
-    let mut out = serde_json::Map::new();
-    out.insert("__metadata__".into(), sorted);
-    for (k, v) in std::mem::take(&mut top) {
-        if k != "__metadata__" {
-            out.insert(k, v);
-        }
+    let Some(text) = bytes.get(8..8 + n).and_then(|h| std::str::from_utf8(h).ok()).map(str::trim_end) else {
+        return bytes;
+    };
+    let Ok(mut header) = serde_json::from_str::<Map<String, Value>>(text) else { return bytes };
+    if let Some(Value::Object(meta)) = header.get_mut("__metadata__") {
+        let sorted: std::collections::BTreeMap<String, Value> = std::mem::take(meta).into_iter().collect();
+        *meta = sorted.into_iter().collect();
     }
-    match serde_json::to_string(&out) {
-        Ok(new) if new.len() == text.len() && serde_json::from_str::<serde_json::Value>(&new).is_ok() => {
+    match serde_json::to_string(&header) {
+        Ok(new) if new.len() == text.len() => {
             bytes[8..8 + new.len()].copy_from_slice(new.as_bytes());
             bytes
         }

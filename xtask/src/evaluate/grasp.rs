@@ -11,7 +11,7 @@ use mes_env::Env;
 use mes_sim::dual_arm::DualArmTask;
 
 use super::{EvaluateArgs, Ranges, SceneArg};
-use crate::play_dual_arm::DualArmPolicy;
+use crate::play_dual_arm::DualArmRun;
 
 /// The first held-out cell: training and its evaluations draw cells from
 /// other streams; seeds 1-100 tuned the scripted baselines.
@@ -26,20 +26,21 @@ pub fn evaluate(args: &EvaluateArgs, episodes: usize) -> Result<String> {
     if quadruped_only {
         bail!("--suite grasp takes --checkpoint, --episodes and --seed only (its cells are the run's env's)");
     }
-    let (mut policy, mut env) = DualArmPolicy::load(&args.checkpoint, None)?;
+    let (run, mut env) = DualArmRun::load(&args.checkpoint, None)?;
     if env.config().task != DualArmTask::Grasp {
         bail!(
             "{}: `env.dual_arm.task` = {:?}: the grasp suite plays grasp-task runs",
-            policy.dir.display(),
+            run.dir.display(),
             env.config().task.name()
         );
     }
+    let mut act = run.policy(&env);
     let first = GRASP_FIRST_SEED + args.seed;
     let (mut grasped, mut full_length, mut successes) = (0usize, 0usize, 0usize);
     for i in 0..episodes as u64 {
         let mut obs = env.reset(Some(first + i));
         let ran_out = loop {
-            let step = env.step(policy.act(&obs));
+            let step = env.step(&act(&obs));
             obs = step.obs;
             if step.terminated {
                 break false;

@@ -362,9 +362,11 @@ impl BaselineDualArm {
         self.pusher(cell.object_pitch(), &box_pose, false)
     }
 
-    /// At the first step, where the pusher's first reach starts from.
+    /// At the first step, with `first_reach_s`, where the pusher's first
+    /// reach starts from.
     fn start_reach(&mut self, cell: &Cell) {
-        if self.phase == Phase::Reach && self.tries == 1 && self.reach_from.is_none() {
+        if self.config.first_reach_s > 0.0 && self.phase == Phase::Reach && self.tries == 1 && self.reach_from.is_none()
+        {
             self.reach_from = Some(iso(&cell.base_pose(Side::Pregrasp)) * self.pusher_ready);
         }
     }
@@ -384,8 +386,8 @@ impl BaselineDualArm {
                     self.t = 0.0;
                 }
                 let to = self.push_point(&self.planned_box(box_pose), 0.05 * (1.0 - s));
-                match self.reach_from {
-                    Some(from) if lead > 0.0 && self.t < lead => {
+                match self.reach_from.filter(|_| self.t < lead) {
+                    Some(from) => {
                         let s = smooth(self.t / lead);
                         Isometry3::from_parts(
                             Translation3::from(from.translation.vector.lerp(&to.translation.vector, s)),

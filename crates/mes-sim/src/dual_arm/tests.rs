@@ -181,18 +181,24 @@ fn the_baseline_tilts_grasps_and_lifts_the_nominal_box() {
     assert!(summary.arms_collided && !summary.success, "{summary:?}");
 }
 
+/// A shipped scene and baseline config (under `configs/dual_arm/`), validated.
+fn shipped_pair(scene: &str, baseline: &str) -> (CellConfig, BaselineConfig) {
+    let configs = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/dual_arm");
+    let read = |f: &str| std::fs::read_to_string(configs.join(f)).unwrap();
+    let cell: CellConfig = toml::from_str(&read(scene)).unwrap();
+    let baseline: BaselineConfig = toml::from_str(&read(baseline)).unwrap();
+    cell.validate().unwrap();
+    baseline.validate().unwrap();
+    (cell, baseline)
+}
+
 #[test]
 fn taken_at_its_end_beside_the_pusher_the_box_is_lifted_with_no_arm_overlap() {
     // The shipped pair on the first ten randomised cells (training ranges;
     // `xtask play --seed S` draws the same): all succeed, no arm overlap.
     let (pre, grasp) = models();
-    let configs = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/dual_arm");
-    let read = |f: &str| std::fs::read_to_string(configs.join(f)).unwrap();
-    let nominal: CellConfig = toml::from_str(&read("scenes/low_wall.toml")).unwrap();
-    let baseline: BaselineConfig = toml::from_str(&read("baseline/near_end.toml")).unwrap();
+    let (nominal, baseline) = shipped_pair("scenes/low_wall.toml", "baseline/near_end.toml");
     assert_eq!(baseline.grasp_at, GraspAt::NearEnd);
-    nominal.validate().unwrap();
-    baseline.validate().unwrap();
     for seed in 1..=10 {
         let cell = nominal.randomise(seed, &CellRanges::default());
         let (summary, _) = run_baseline(&pre, &grasp, &cell, baseline, 16.0, &mut |_, _| {}).unwrap();
@@ -207,22 +213,17 @@ fn the_test_scenes_are_lifted_by_their_shipped_baselines() {
     // arm overlap, and without `first_reach_s` the torus's pusher swings
     // through the waiting hand in seed 4 (the reason the field exists).
     let (pre, grasp) = models();
-    let configs = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/dual_arm");
-    let read = |f: &str| std::fs::read_to_string(configs.join(f)).unwrap();
     for (scene, pair) in [
         ("scenes/torus_low_wall.toml", "baseline/torus.toml"),
         ("scenes/round_wall_low.toml", "baseline/near_end.toml"),
         ("scenes/grasp_base.toml", "baseline/grasp_base.toml"),
     ] {
-        let cell: CellConfig = toml::from_str(&read(scene)).unwrap();
-        let baseline: BaselineConfig = toml::from_str(&read(pair)).unwrap();
-        cell.validate().unwrap();
-        baseline.validate().unwrap();
+        let (cell, baseline) = shipped_pair(scene, pair);
         let (summary, _) = run_baseline(&pre, &grasp, &cell, baseline, 16.0, &mut |_, _| {}).unwrap();
         assert!(summary.success && !summary.arms_collided, "{scene} with {pair}: {summary:?}");
     }
-    let torus: CellConfig = toml::from_str(&read("scenes/torus_low_wall.toml")).unwrap();
-    let jump = BaselineConfig { first_reach_s: 0.0, ..toml::from_str(&read("baseline/torus.toml")).unwrap() };
+    let (torus, reaching) = shipped_pair("scenes/torus_low_wall.toml", "baseline/torus.toml");
+    let jump = BaselineConfig { first_reach_s: 0.0, ..reaching };
     let cell = torus.randomise(4, &CellRanges::default());
     let (summary, _) = run_baseline(&pre, &grasp, &cell, jump, 16.0, &mut |_, _| {}).unwrap();
     assert!(summary.arms_collided, "{summary:?}");
