@@ -229,7 +229,9 @@ mod tests {
 
     /// A parameter whose gradient stays 0: in a bf16 scope its first moment
     /// becomes exactly 0 once below f32's smallest normal; in f32 it
-    /// underflows gradually into subnormals. The rest is the same.
+    /// underflows gradually into subnormals. The rest is the same. Where
+    /// bf16 has no hardware (or `MES_BF16_PATH=f32`) the bf16 scope is f32
+    /// and keeps f32's subnormals: checked too.
     #[test]
     fn a_bf16_scope_flushes_tiny_moments_and_f32_keeps_them() {
         let run = |precision| {
@@ -249,6 +251,10 @@ mod tests {
         // 0.1 * 0.9^900 is about 7e-43: subnormal in f32.
         let last = *m32.last().unwrap();
         assert!(last > 0.0 && last < f32::MIN_POSITIVE, "f32 moment {last:e}");
+        if crate::bf16_path() == crate::Bf16Path::F32 {
+            assert_eq!((m16, v16, p16), (m32, v32, p32), "bf16 without bf16 products is f32");
+            return;
+        }
         assert_eq!(*m16.last().unwrap(), 0.0);
         // The same until the f32 moment leaves the normal range.
         for (a, b) in m32.iter().zip(&m16) {

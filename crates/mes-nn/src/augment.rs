@@ -24,6 +24,15 @@ pub struct AugmentSpec {
 impl<T: Scalar> Mlp<T> {
     /// A copy grown to `spec` with all new connections zero (eq. 16).
     pub fn augment(&self, spec: &AugmentSpec) -> Result<Mlp<T>, NnError> {
+        if !self.config().norm.is_none() {
+            // Zero units would enter a LayerNorm's mean and variance, so the
+            // grown network would no longer compute the expert's function.
+            return Err(NnError::Config {
+                field: "norm".into(),
+                value: format!("{:?}", self.config().norm),
+                reason: "a normed network cannot be grown by eq. 16: new zero units shift its norms' statistics".into(),
+            });
+        }
         let old = &self.config().sizes;
         let err =
             |reason: String| NnError::Config { field: "sizes".into(), value: format!("{:?}", spec.sizes), reason };
@@ -91,7 +100,12 @@ mod tests {
     use crate::{Activation, Module};
 
     fn expert() -> Mlp<f32> {
-        let config = MlpConfig { sizes: vec![4, 16, 16, 3], hidden: Activation::Relu, output: Activation::Tanh };
+        let config = MlpConfig {
+            sizes: vec![4, 16, 16, 3],
+            hidden: Activation::Relu,
+            output: Activation::Tanh,
+            norm: Default::default(),
+        };
         Mlp::new(config, &mut seeded_rng(1)).unwrap()
     }
 

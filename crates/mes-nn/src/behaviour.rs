@@ -60,6 +60,13 @@ impl MultiExpertConfig {
     pub fn validate(&self) -> Result<(), NnError> {
         self.gate.validate()?;
         self.expert.validate()?;
+        // MELA blends parameters layer by layer and MoE blends outputs of
+        // plain maps; neither has a rule for a norm's gain and offset.
+        for (field, c) in [("gate.norm", &self.gate), ("expert.norm", &self.expert)] {
+            if !c.norm.is_none() {
+                return Err(config_error(field, c.norm, "gate and experts are plain MLPs (norms are for critics)"));
+            }
+        }
         if self.expert_inputs.is_empty() {
             return Err(config_error("expert_inputs", 0, "needs at least one expert"));
         }

@@ -55,9 +55,10 @@ impl<'a, T: Scalar> Graph<'a, T> {
     }
 
     /// Sets the precision of the products recorded from now on and of the
-    /// whole backward pass (bf16 applies to f32 tapes only).
+    /// whole backward pass (bf16 applies to f32 tapes only; on a machine
+    /// without bf16 products it is f32: [`Precision::resolved`]).
     pub fn set_precision(&mut self, precision: Precision) {
-        self.precision = precision;
+        self.precision = precision.resolved();
     }
 
     /// Ends the graph, returning every buffer it owned to the pool.

@@ -6,9 +6,19 @@ use crate::{Activation, MultiExpertConfig, seeded_rng};
 fn mela() -> MelaNet<f32> {
     let config = MultiExpertConfig {
         obs_dim: 6,
-        gate: MlpConfig { sizes: vec![6, 8, 2], hidden: Activation::Relu, output: Activation::Identity },
+        gate: MlpConfig {
+            sizes: vec![6, 8, 2],
+            hidden: Activation::Relu,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         gate_inputs: (0..6).collect(),
-        expert: MlpConfig { sizes: vec![3, 8, 2], hidden: Activation::Tanh, output: Activation::Tanh },
+        expert: MlpConfig {
+            sizes: vec![3, 8, 2],
+            hidden: Activation::Tanh,
+            output: Activation::Tanh,
+            norm: Default::default(),
+        },
         expert_inputs: vec![vec![0, 1, 2], vec![3, 4, 5]],
     };
     MelaNet::new(&config, &mut seeded_rng(1)).unwrap()
@@ -51,7 +61,12 @@ fn a_shape_mismatch_names_the_tensor_and_both_shapes() {
 #[test]
 fn missing_or_unexpected_tensors_and_wrong_kind_are_errors() {
     let shallow = Mlp::<f32>::new(
-        MlpConfig { sizes: vec![5, 3], hidden: Activation::Relu, output: Activation::Identity },
+        MlpConfig {
+            sizes: vec![5, 3],
+            hidden: Activation::Relu,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         &mut seeded_rng(5),
     )
     .unwrap();

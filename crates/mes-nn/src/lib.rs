@@ -17,7 +17,7 @@
 //! use mes_nn::{Activation, Adam, AdamConfig, Graph, Mlp, MlpConfig, MlpWorkspace};
 //! use mes_nn::{Module, Network, Tensor, seeded_rng};
 //!
-//! let config = MlpConfig { sizes: vec![3, 16, 2], hidden: Activation::Relu, output: Activation::Identity };
+//! let config = MlpConfig { sizes: vec![3, 16, 2], hidden: Activation::Relu, output: Activation::Identity, norm: Default::default() };
 //! let mut net = Mlp::<f32>::new(config.clone(), &mut seeded_rng(0))?;
 //! let x = Tensor::from_vec(2, 3, vec![0.5, -1.0, 2.0, 0.0, 1.0, -0.5])?;
 //! // loss = mean(y^2) over the batch; returns it, y and d loss / d parameters.
@@ -52,6 +52,7 @@ mod graph;
 mod init;
 mod io;
 mod kernels;
+mod layer_norm;
 mod linear;
 mod matmul;
 mod mela;
@@ -66,7 +67,7 @@ mod tensor;
 pub use adam::{Adam, AdamConfig, AdamState};
 pub use augment::AugmentSpec;
 pub use behaviour::{BehaviourNet, GateWorkspace, MultiExpertConfig};
-pub use bf16::{Bf16Path, MIN_DIM as BF16_MIN_DIM, Precision, bf16_path, precision, with_precision};
+pub use bf16::{BF16_PATH_VAR, Bf16Path, MIN_DIM as BF16_MIN_DIM, Precision, bf16_path, precision, with_precision};
 pub use error::NnError;
 pub use fork::join;
 pub use graph::{Graph, Var};
@@ -75,12 +76,14 @@ pub use io::{
     NamedTensors, Persist, load, load_bytes, load_params_into, save, save_bytes, tensors_from_bytes, tensors_to_bytes,
     write_atomic,
 };
+pub use layer_norm::{LayerNorm, Norm};
 pub use linear::Linear;
 pub use matmul::{PARALLEL_MIN_FLOPS, set_threads, threads};
 pub use mela::{MelaNet, MelaWorkspace};
 pub use mlp::{Activation, Mlp, MlpConfig, MlpWorkspace};
 pub use module::{Module, Network, polyak_update};
 pub use moe::{MoeBlend, MoeNet, MoeWorkspace};
+pub use ops::norm::LAYER_NORM_EPS;
 pub use pool::TensorPool;
 pub use scalar::Scalar;
 pub use tensor::Tensor;

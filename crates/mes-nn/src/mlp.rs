@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::graph::{Graph, Var};
 use crate::init::Rng;
 use crate::kernels::gemv_acc;
-use crate::{Linear, Module, Network, NnError, Scalar, Tensor, TensorPool};
+use crate::{LayerNorm, Linear, Module, Network, NnError, Norm, Scalar, Tensor, TensorPool};
 
 /// Element-wise activation of a layer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -44,6 +44,10 @@ pub struct MlpConfig {
     /// Activation after the last layer (`identity` for critics and gates).
     #[serde(default = "identity")]
     pub output: Activation,
+    /// Normalisation of every hidden layer before its activation (none in
+    /// the paper; left out of files when none, so older files read alike).
+    #[serde(default, skip_serializing_if = "Norm::is_none")]
+    pub norm: Norm,
 }
 
 fn identity() -> Activation {
@@ -53,7 +57,12 @@ fn identity() -> Activation {
 impl MlpConfig {
     /// `[input, 256, 256, output]` with ReLU, as every network in the paper (section 5.1).
     pub fn paper(input: usize, output: usize) -> Self {
-        Self { sizes: vec![input, 256, 256, output], hidden: Activation::Relu, output: Activation::Identity }
+        Self {
+            sizes: vec![input, 256, 256, output],
+            hidden: Activation::Relu,
+            output: Activation::Identity,
+            norm: Norm::None,
+        }
     }
 
     pub fn validate(&self) -> Result<(), NnError> {
@@ -80,26 +89,70 @@ impl MlpConfig {
     }
 }
 
-/// A stack of [`Linear`] layers with activations.
+/// A stack of [`Linear`] layers with activations, and with
+/// [`MlpConfig::norm`] a [`LayerNorm`] between each hidden layer's linear
+/// map and its activation.
+///
+/// Parameters: every layer's weight and bias in order, then (if normed)
+/// every hidden layer's gain and offset, so `2 l` and `2 l + 1` stay the
+/// vars of layer `l` whether or not the network is normed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mlp<T = f32> {
     config: MlpConfig,
     layers: Vec<Linear<T>>,
+    norms: Vec<LayerNorm<T>>,
+}
+
+fn norms_for<T: Scalar>(config: &MlpConfig) -> Vec<LayerNorm<T>> {
+    match config.norm {
+        Norm::None => Vec::new(),
+        Norm::Layer => config.sizes[1..config.sizes.len() - 1].iter().map(|&w| LayerNorm::new(w)).collect(),
+    }
 }
 
 impl<T: Scalar> Mlp<T> {
-    /// A seeded, PyTorch-like initialised network.
+    /// A seeded, PyTorch-like initialised network (norms at gain 1, offset
+    /// 0: they draw nothing, so the layers get the un-normed net's weights).
     pub fn new(config: MlpConfig, rng: &mut Rng) -> Result<Self, NnError> {
         config.validate()?;
         let layers = config.sizes.windows(2).map(|w| Linear::new(w[0], w[1], rng)).collect();
-        Ok(Self { config, layers })
+        let norms = norms_for(&config);
+        Ok(Self { config, layers, norms })
     }
 
-    /// An all-zero network of this shape.
+    /// An all-zero network of this shape (norms at gain 1, offset 0).
     pub fn zeros(config: MlpConfig) -> Result<Self, NnError> {
         config.validate()?;
         let layers = config.sizes.windows(2).map(|w| Linear::zeros(w[0], w[1])).collect();
-        Ok(Self { config, layers })
+        let norms = norms_for(&config);
+        Ok(Self { config, layers, norms })
+    }
+
+    /// The layer norms of the hidden layers (empty without [`Norm::Layer`]).
+    pub fn norms(&self) -> &[LayerNorm<T>] {
+        &self.norms
+    }
+
+    pub fn norms_mut(&mut self) -> &mut [LayerNorm<T>] {
+        &mut self.norms
+    }
+
+    /// What follows layer `l`'s linear map `z` on the tape: its norm (a
+    /// normed hidden layer) and its activation. `params` are the whole
+    /// network's vars.
+    pub fn after_linear(&self, g: &mut Graph<'_, T>, params: &[Var], l: usize, z: Var) -> Var {
+        let z = match self.norm_vars(params, l) {
+            Some((gain, offset)) => LayerNorm::forward(g, gain, offset, z),
+            None => z,
+        };
+        self.activation(l).apply_graph(g, z)
+    }
+
+    fn norm_vars(&self, params: &[Var], l: usize) -> Option<(Var, Var)> {
+        (l < self.norms.len()).then(|| {
+            let at = 2 * self.layers.len() + 2 * l;
+            (params[at], params[at + 1])
+        })
     }
 
     /// Wraps given layers, checking that consecutive sizes fit.
@@ -113,7 +166,8 @@ impl<T: Scalar> Mlp<T> {
         if !fits {
             return Err(NnError::Shape(format!("layers do not match sizes {:?}", config.sizes)));
         }
-        Ok(Self { config, layers })
+        let norms = norms_for(&config);
+        Ok(Self { config, layers, norms })
     }
 
     pub fn config(&self) -> &MlpConfig {
@@ -136,21 +190,26 @@ impl<T: Scalar> Mlp<T> {
     /// Converts the element type (f32 nets to f64 for gradient checks).
     pub fn cast<U: Scalar>(&self) -> Mlp<U> {
         let layers = self.layers.iter().map(|l| Linear { weight: l.weight.cast(), bias: l.bias.cast() }).collect();
-        Mlp { config: self.config.clone(), layers }
+        let norms = self.norms.iter().map(|n| LayerNorm { gain: n.gain.cast(), offset: n.offset.cast() }).collect();
+        Mlp { config: self.config.clone(), layers, norms }
     }
 }
 
 impl<T: Scalar> Module<T> for Mlp<T> {
     fn params(&self) -> Vec<&Tensor<T>> {
-        self.layers.iter().flat_map(|l| [&l.weight, &l.bias]).collect()
+        let linear = self.layers.iter().flat_map(|l| [&l.weight, &l.bias]);
+        linear.chain(self.norms.iter().flat_map(|n| [&n.gain, &n.offset])).collect()
     }
 
     fn params_mut(&mut self) -> Vec<&mut Tensor<T>> {
-        self.layers.iter_mut().flat_map(|l| [&mut l.weight, &mut l.bias]).collect()
+        let linear = self.layers.iter_mut().flat_map(|l| [&mut l.weight, &mut l.bias]);
+        linear.chain(self.norms.iter_mut().flat_map(|n| [&mut n.gain, &mut n.offset])).collect()
     }
 
     fn param_names(&self) -> Vec<String> {
-        (0..self.layers.len()).flat_map(|l| [format!("layers.{l}.weight"), format!("layers.{l}.bias")]).collect()
+        let linear = (0..self.layers.len()).flat_map(|l| [format!("layers.{l}.weight"), format!("layers.{l}.bias")]);
+        let norms = (0..self.norms.len()).flat_map(|l| [format!("norms.{l}.weight"), format!("norms.{l}.bias")]);
+        linear.chain(norms).collect()
     }
 }
 
@@ -164,18 +223,20 @@ impl<T: Scalar> Network<T> for Mlp<T> {
     }
 
     fn forward(&self, g: &mut Graph<'_, T>, params: &[Var], x: Var) -> Var {
-        assert_eq!(params.len(), 2 * self.layers.len(), "Mlp::forward: wrong number of param vars");
+        let expected = 2 * (self.layers.len() + self.norms.len());
+        assert_eq!(params.len(), expected, "Mlp::forward: wrong number of param vars");
         let mut h = x;
         // In bf16 a ReLU layer is one fused op (the same bits, one pass
-        // fewer); f32 keeps its tape as it was.
+        // fewer); f32 keeps its tape as it was. A normed layer's ReLU
+        // follows its norm, so it is not fused.
         let fuse = g.precision() == crate::Precision::Bf16;
         for l in 0..self.layers.len() {
             let (w, b) = (params[2 * l], params[2 * l + 1]);
             h = match self.activation(l) {
-                Activation::Relu if fuse => g.linear_relu(h, w, b),
-                act => {
+                Activation::Relu if fuse && l >= self.norms.len() => g.linear_relu(h, w, b),
+                _ => {
                     let z = Linear::forward(g, w, b, h);
-                    act.apply_graph(g, z)
+                    self.after_linear(g, params, l, z)
                 }
             };
         }
@@ -188,12 +249,15 @@ impl<T: Scalar> Network<T> for Mlp<T> {
 pub struct MlpWorkspace {
     a: Vec<f32>,
     b: Vec<f32>,
+    /// A normed layer's scratch row (empty without norms).
+    c: Vec<f32>,
 }
 
 impl MlpWorkspace {
     pub fn new(config: &MlpConfig) -> Self {
         let w = config.max_width();
-        Self { a: vec![0.0; w], b: vec![0.0; w] }
+        let c = if config.norm.is_none() { Vec::new() } else { vec![0.0; w] };
+        Self { a: vec![0.0; w], b: vec![0.0; w], c }
     }
 }
 
@@ -205,7 +269,8 @@ impl Mlp<f32> {
     pub fn forward_into(&self, x: &[f32], ws: &mut MlpWorkspace, out: &mut [f32]) {
         assert_eq!(x.len(), self.input_dim(), "Mlp::forward_into: input width");
         assert_eq!(out.len(), self.output_dim(), "Mlp::forward_into: output width");
-        let MlpWorkspace { a, b } = ws;
+        let MlpWorkspace { a, b, c } = ws;
+        assert!(self.norms.is_empty() || c.len() >= a.len(), "Mlp::forward_into: a workspace made without norms");
         a[..x.len()].copy_from_slice(x);
         let mut width = x.len();
         for (l, layer) in self.layers.iter().enumerate() {
@@ -213,6 +278,9 @@ impl Mlp<f32> {
             let y = &mut b[..n];
             y.copy_from_slice(layer.bias.data());
             gemv_acc(y, &a[..width], layer.weight.data(), 1.0);
+            if let Some(norm) = self.norms.get(l) {
+                norm.apply_in_place(y, c);
+            }
             self.activation(l).apply_in_place(y);
             std::mem::swap(a, b);
             width = n;
@@ -230,6 +298,10 @@ impl Mlp<f32> {
         for (l, layer) in self.layers.iter().enumerate() {
             let mut y = layer.bias.data().to_vec();
             gemv_acc(&mut y, &h, layer.weight.data(), 1.0);
+            if let Some(norm) = self.norms.get(l) {
+                let mut scratch = vec![0.0; y.len()];
+                norm.apply_in_place(&mut y, &mut scratch);
+            }
             self.activation(l).apply_in_place(&mut y);
             all.extend_from_slice(&y);
             h = y;
@@ -259,7 +331,12 @@ mod tests {
     /// the hidden widths and are non-negative after ReLU.
     #[test]
     fn activations_end_with_the_output_and_follow_the_layer_sizes() {
-        let config = MlpConfig { sizes: vec![5, 7, 6, 3], hidden: Activation::Relu, output: Activation::Tanh };
+        let config = MlpConfig {
+            sizes: vec![5, 7, 6, 3],
+            hidden: Activation::Relu,
+            output: Activation::Tanh,
+            norm: Default::default(),
+        };
         let net = Mlp::<f32>::new(config.clone(), &mut seeded_rng(1)).unwrap();
         let x = uniform::<f32>(1, 5, -2.0, 2.0, &mut seeded_rng(2)).into_vec();
         let acts = net.activations(&x);

@@ -35,7 +35,8 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
         .with_context(|| format!("{}: checkpoints cannot be written there", out.join("checkpoints").display()))?;
     // Which arithmetic this run's products use (results differ between them).
     let compute = serde_json::json!({
-        "precision": config.sac.precision.name(),
+        "precision": config.sac.precision.resolved().name(),
+        "precision_asked": config.sac.precision.name(),
         "bf16_path": mes_nn::bf16_path().name(),
         "threads": config.train.threads,
     });

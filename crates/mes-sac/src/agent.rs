@@ -109,7 +109,7 @@ fn mlp_config(config: &SacConfig, input: usize, output: usize) -> MlpConfig {
     let mut sizes = vec![input];
     sizes.extend(&config.hidden);
     sizes.push(output);
-    MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity }
+    MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity, norm: config.critic_norm }
 }
 
 fn normal(rows: usize, cols: usize, rng: &mut Rng) -> Tensor {
@@ -130,7 +130,13 @@ impl Sac {
         config.validate()?;
         if config.precision == Precision::Bf16 {
             static SAID: Once = Once::new();
-            SAID.call_once(|| eprintln!("sac.precision = \"bf16\": products on {}", mes_nn::bf16_path()));
+            SAID.call_once(|| match mes_nn::bf16_path() {
+                mes_nn::Bf16Path::F32 => eprintln!(
+                    "sac.precision = \"bf16\": no bf16 products on this machine (or {}=f32), so the run is f32, bit for bit",
+                    mes_nn::BF16_PATH_VAR
+                ),
+                path => eprintln!("sac.precision = \"bf16\": products on {path}"),
+            });
         }
         let actor = PolicyNet::new(&config, obs_dim, act_dim, rng)?;
         let q1 = Mlp::new(mlp_config(&config, obs_dim + act_dim, 1), rng)?;

@@ -5,7 +5,7 @@
 //! temperature from 1.0 with target entropy -dim(A)), with the paper's
 //! V-network variant; the learning-start default is SB3's 100 steps.
 
-use mes_nn::{MoeBlend, Precision};
+use mes_nn::{MoeBlend, Norm, Precision};
 use serde::{Deserialize, Serialize};
 
 use crate::SacError;
@@ -110,6 +110,13 @@ pub struct SacConfig {
     /// Acting stays f32. Results differ between the two, and between bf16
     /// paths; the shipped configs say `"f32"`, which their recorded results used.
     pub precision: Precision,
+    /// Beyond the paper: `"layer"` puts a LayerNorm after each hidden
+    /// layer of every critic (Q and V networks, targets alike), as RLPD and
+    /// DroQ do, so values of actions the buffer does not hold cannot grow
+    /// without bound. `"none"` (default) is the paper's critics. The
+    /// actors stay plain MLPs (MELA and MoE blend them).
+    #[serde(skip_serializing_if = "Norm::is_none")]
+    pub critic_norm: Norm,
 }
 
 /// The actions that fill the replay buffer before learning starts.
@@ -150,6 +157,7 @@ impl Default for SacConfig {
             freeze_experts: false,
             expert_anchor: 0.0,
             precision: Precision::native(),
+            critic_norm: Norm::None,
         }
     }
 }

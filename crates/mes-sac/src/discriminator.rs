@@ -114,7 +114,10 @@ impl Discriminator {
         let mut sizes = vec![dim];
         sizes.extend(&config.hidden);
         sizes.push(experts);
-        let net = Mlp::new(MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity }, &mut rng)?;
+        let net = Mlp::new(
+            MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity, norm: Default::default() },
+            &mut rng,
+        )?;
         let opt = Adam::new(AdamConfig { lr: config.lr, ..AdamConfig::default() }, &net.params())?;
         let ws = MlpWorkspace::new(net.config());
         Ok(Self {
@@ -328,7 +331,12 @@ mod tests {
     #[test]
     fn discriminator_loss_gradient_check_in_f64() {
         let net = Mlp::<f32>::new(
-            MlpConfig { sizes: vec![3, 5, 2], hidden: Activation::Tanh, output: Activation::Identity },
+            MlpConfig {
+                sizes: vec![3, 5, 2],
+                hidden: Activation::Tanh,
+                output: Activation::Identity,
+                norm: Default::default(),
+            },
             &mut seeded_rng(1),
         )
         .unwrap()

@@ -31,12 +31,56 @@ pub fn evaluate_policy_states(
     rollout(actor, env, seeds, max_steps, Some(states))
 }
 
+/// What one deterministic evaluation episode went through: the
+/// observations acted on, the actions in `[-1, 1]` (the critics' units),
+/// the rewards, and whether it ended by termination (a true end) rather
+/// than by its time limit.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EvalEpisode {
+    /// `steps x obs_dim`, row-major.
+    pub obs: Vec<f32>,
+    /// `steps x act_dim`, row-major.
+    pub actions: Vec<f32>,
+    pub rewards: Vec<f64>,
+    pub terminated: bool,
+}
+
+impl EvalEpisode {
+    pub fn steps(&self) -> usize {
+        self.rewards.len()
+    }
+}
+
+/// [`evaluate_policy`] that also keeps each episode's trace (for the
+/// critics' bias, [`crate::q_bias`]); the returns are the same numbers.
+pub fn evaluate_policy_traced(
+    actor: &PolicyNet,
+    env: &mut dyn Env,
+    seeds: &[u64],
+    max_steps: usize,
+) -> (Vec<f64>, Vec<EvalEpisode>) {
+    let mut traces = Vec::with_capacity(seeds.len());
+    let returns = rollout_traced(actor, env, seeds, max_steps, None, Some(&mut traces));
+    (returns, traces)
+}
+
 fn rollout(
     actor: &PolicyNet,
     env: &mut dyn Env,
     seeds: &[u64],
     max_steps: usize,
+    states: Option<&mut Vec<Vec<f32>>>,
+) -> Vec<f64> {
+    rollout_traced(actor, env, seeds, max_steps, states, None)
+}
+
+fn rollout_traced(
+    actor: &PolicyNet,
+    env: &mut dyn Env,
+    seeds: &[u64],
+    max_steps: usize,
     mut states: Option<&mut Vec<Vec<f32>>>,
+    mut traces: Option<&mut Vec<EvalEpisode>>,
 ) -> Vec<f64> {
     let space = env.action_space().clone();
     let d = space.dim();
@@ -47,6 +91,7 @@ fn rollout(
         .map(|&seed| {
             let mut obs = env.reset(Some(seed));
             let mut total = 0.0;
+            let mut trace = traces.is_some().then(EvalEpisode::default);
             for _ in 0..max_steps {
                 forward_one(actor, &obs, &mut ws, &mut raw);
                 for j in 0..d {
@@ -55,13 +100,23 @@ fn rollout(
                 scale_action(&a, space.low(), space.high(), &mut env_a);
                 let st = env.step(&env_a);
                 total += st.reward;
+                let end = st.terminated || st.info.unstable;
+                if let Some(t) = trace.as_mut() {
+                    t.obs.extend_from_slice(&obs);
+                    t.actions.extend_from_slice(&a);
+                    t.rewards.push(st.reward);
+                    t.terminated = end;
+                }
                 if let Some(s) = states.as_deref_mut() {
                     s.push(std::mem::take(&mut obs));
                 }
-                if st.terminated || st.truncated || st.info.unstable {
+                if end || st.truncated {
                     break;
                 }
                 obs = st.obs;
+            }
+            if let (Some(all), Some(t)) = (traces.as_deref_mut(), trace) {
+                all.push(t);
             }
             total
         })

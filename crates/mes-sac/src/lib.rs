@@ -48,6 +48,7 @@ mod gate_fit;
 mod log;
 mod losses;
 mod policy;
+mod q_bias;
 mod replay;
 mod synthesis;
 mod trainer;
@@ -57,11 +58,15 @@ pub use bc::{CloneConfig, CloneLoss, clone_loss};
 pub use config::{ActorKind, SacConfig, TrainConfig, Variant, WarmupActions};
 pub use discriminator::{Discriminator, DiscriminatorConfig, DiversityHook, discriminator_loss};
 pub use error::SacError;
-pub use eval::{evaluate_policy, evaluate_policy_states, load_actor, resolve_checkpoint, scale_action};
+pub use eval::{
+    EvalEpisode, evaluate_policy, evaluate_policy_states, evaluate_policy_traced, load_actor, resolve_checkpoint,
+    scale_action,
+};
 pub use gate_fit::{GateFitConfig, fit_gate};
 pub use log::{EpochLog, EpochRow};
 pub use losses::{PolicyInputs, PolicyLoss, critic_loss, policy_loss, twin_q, value_loss};
 pub use policy::{PolicyNet, PolicyWorkspace, Sample, forward_one, sample};
+pub use q_bias::{QBias, min_q, q_bias};
 pub use replay::{Batch, ReplayBuffer};
 pub use synthesis::{ExpertPolicy, SynthesisConfig, synthesise};
 pub use trainer::{RewardHook, Trainer, eval_seed, mean_std};

@@ -20,11 +20,16 @@ pub struct EpochRow {
     pub alpha: f64,
     pub entropy: Option<f64>,
     pub updates_per_s: f64,
+    /// The critics' bias on this epoch's evaluation episodes
+    /// ([`crate::q_bias`]): mean `min Q(s, a)` minus the return collected.
+    pub q_bias: Option<f64>,
+    /// [`EpochRow::q_bias`] over the mean absolute return.
+    pub q_bias_rel: Option<f64>,
     /// Mean per step of each named reward term, in the env's order.
     pub terms: Vec<(String, f64)>,
 }
 
-pub(crate) const FIXED_COLUMNS: [&str; 12] = [
+pub(crate) const FIXED_COLUMNS: [&str; 14] = [
     "epoch",
     "env_steps",
     "wall_s",
@@ -37,6 +42,8 @@ pub(crate) const FIXED_COLUMNS: [&str; 12] = [
     "alpha",
     "entropy",
     "updates_per_s",
+    "q_bias",
+    "q_bias_rel",
 ];
 
 impl EpochRow {
@@ -54,6 +61,8 @@ impl EpochRow {
             Some(self.alpha),
             self.entropy,
             Some(self.updates_per_s),
+            self.q_bias,
+            self.q_bias_rel,
         ];
         v.extend(self.terms.iter().map(|(_, x)| Some(*x)));
         v
@@ -81,10 +90,19 @@ impl EpochLog {
         Self { csv: out.join("log.csv"), jsonl: out.join("log.jsonl") }
     }
 
+    /// Appends `row`. A file that exists keeps its header: the row's
+    /// values go under the columns it names (a log begun before a column
+    /// was added, `q_bias` say, goes on without that column rather than
+    /// with cells under the wrong names).
     pub fn append(&self, row: &EpochRow) -> Result<(), SacError> {
-        let header = row.header();
-        let values = row.values();
-        let new_file = !self.csv.exists();
+        let (mut header, mut values) = (row.header(), row.values());
+        let existing = read_if_exists(&self.csv)?.and_then(|t| t.lines().next().map(str::to_owned));
+        let new_file = existing.is_none();
+        if let Some(first) = existing.filter(|h| *h != header.join(",")) {
+            let names: Vec<String> = first.split(',').map(str::to_owned).collect();
+            values = names.iter().map(|n| header.iter().position(|h| h == n).and_then(|i| values[i])).collect();
+            header = names;
+        }
         let mut line = String::new();
         if new_file {
             line.push_str(&header.join(","));

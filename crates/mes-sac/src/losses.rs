@@ -25,6 +25,15 @@ pub fn critic_first<T: Scalar>(g: &mut Graph<'_, T>, p: &[Var], sa: Var) -> Var 
 /// The rest of [`Mlp::forward`] after [`critic_first`]: the first activation
 /// and every later layer.
 pub fn critic_rest<T: Scalar>(g: &mut Graph<'_, T>, q: &Mlp<T>, p: &[Var], z: Var) -> Var {
+    if !q.norms().is_empty() {
+        // A normed critic: its norm sits between each map and activation.
+        let mut h = q.after_linear(g, p, 0, z);
+        for l in 1..q.layers().len() {
+            let z = Linear::forward(g, p[2 * l], p[2 * l + 1], h);
+            h = q.after_linear(g, p, l, z);
+        }
+        return h;
+    }
     let mut h = activate(g, q.activation(0), z);
     for l in 1..q.layers().len() {
         let z = Linear::forward(g, p[2 * l], p[2 * l + 1], h);

@@ -30,7 +30,7 @@ impl PolicyNet {
             let mut s = vec![input];
             s.extend(&config.hidden);
             s.push(output);
-            MlpConfig { sizes: s, hidden: Activation::Relu, output: Activation::Identity }
+            MlpConfig { sizes: s, hidden: Activation::Relu, output: Activation::Identity, norm: Default::default() }
         };
         let multi = |experts: usize| MultiExpertConfig {
             obs_dim,

@@ -61,7 +61,10 @@ pub fn synthesise(experts: Vec<ExpertPolicy>, config: &SynthesisConfig, rng: &mu
     }
     let mut sizes = vec![experts.len()];
     sizes.splice(0..0, [config.gate_inputs.len()].into_iter().chain(config.gate_hidden.iter().copied()));
-    let gate_mlp = Mlp::new(MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity }, rng)?;
+    let gate_mlp = Mlp::new(
+        MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity, norm: Default::default() },
+        rng,
+    )?;
     let gate = BehaviourNet::new(gate_mlp, config.gate_inputs.clone(), config.obs_dim)?;
     Ok(match config.kind {
         ActorKind::Moe { blend, .. } => {
@@ -117,6 +120,7 @@ pub(crate) mod tests {
             sizes: vec![inputs.len(), hidden, hidden, 4],
             hidden: Activation::Relu,
             output: Activation::Identity,
+            norm: Default::default(),
         };
         ExpertPolicy { name: name.into(), net: Mlp::new(config, &mut seeded_rng(seed)).unwrap(), inputs }
     }

@@ -351,7 +351,7 @@ impl Trainer {
             }
         }
         self.progress.epoch += 1;
-        let eval = self.should_eval().then(|| self.evaluate(self.train.eval_episodes));
+        let eval = self.should_eval().then(|| self.evaluate_with_bias(self.train.eval_episodes));
         self.progress.wall_s += started.elapsed().as_secs_f64();
         let n_updates = self.sac.updates - update_start;
         let (s, n) = stats_sum;
@@ -363,6 +363,8 @@ impl Trainer {
             wall_s: self.progress.wall_s,
             eval_return_mean: eval.map(|e| e.0),
             eval_return_std: eval.map(|e| e.1),
+            q_bias: eval.and_then(|e| e.2).map(|b| b.bias),
+            q_bias_rel: eval.and_then(|e| e.2).map(|b| b.relative),
             train_return_mean: (!returns.is_empty()).then(|| returns.iter().sum::<f64>() / returns.len() as f64),
             q_loss: mean(s.q_loss),
             v_loss: mean(s.v_loss).filter(|_| self.sac.v.is_some()),
@@ -398,6 +400,15 @@ impl Trainer {
     pub fn evaluate(&mut self, episodes: usize) -> (f64, f64) {
         let seeds: Vec<u64> = (0..episodes as u64).map(|i| eval_seed(self.train.seed, i)).collect();
         mean_std(&evaluate_policy(&self.sac.actor, self.eval_env.as_mut(), &seeds, 100_000))
+    }
+
+    /// [`Trainer::evaluate`] and the critics' bias on the same episodes.
+    fn evaluate_with_bias(&mut self, episodes: usize) -> (f64, f64, Option<crate::q_bias::QBias>) {
+        let seeds: Vec<u64> = (0..episodes as u64).map(|i| eval_seed(self.train.seed, i)).collect();
+        let (returns, traces) =
+            crate::eval::evaluate_policy_traced(&self.sac.actor, self.eval_env.as_mut(), &seeds, 100_000);
+        let (mean, std) = mean_std(&returns);
+        (mean, std, crate::q_bias::q_bias(&self.sac, &traces, self.sac.config.gamma))
     }
 
     fn with_epoch(&self, e: SacError) -> SacError {

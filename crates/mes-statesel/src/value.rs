@@ -108,7 +108,12 @@ mod tests {
     use super::*;
 
     fn mlp(sizes: &[usize], seed: u64) -> Mlp {
-        let config = MlpConfig { sizes: sizes.to_vec(), hidden: Activation::Relu, output: Activation::Identity };
+        let config = MlpConfig {
+            sizes: sizes.to_vec(),
+            hidden: Activation::Relu,
+            output: Activation::Identity,
+            norm: Default::default(),
+        };
         Mlp::new(config, &mut seeded_rng(seed)).unwrap()
     }
 

@@ -32,9 +32,19 @@ fn actor() -> Vec<u8> {
 fn config() -> MultiExpertConfig {
     MultiExpertConfig {
         obs_dim: 6,
-        gate: MlpConfig { sizes: vec![6, 8, 2], hidden: Activation::Relu, output: Activation::Identity },
+        gate: MlpConfig {
+            sizes: vec![6, 8, 2],
+            hidden: Activation::Relu,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         gate_inputs: (0..6).collect(),
-        expert: MlpConfig { sizes: vec![3, 8, 4], hidden: Activation::Tanh, output: Activation::Identity },
+        expert: MlpConfig {
+            sizes: vec![3, 8, 4],
+            hidden: Activation::Tanh,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         expert_inputs: vec![vec![0, 1, 2], vec![3, 4, 5]],
     }
 }

@@ -59,6 +59,19 @@ impl Precision {
         if bf16_path() == Bf16Path::Amx { Precision::Bf16 } else { Precision::F32 }
     }
 
+    /// What this precision computes on this machine: [`Precision::Bf16`]
+    /// where [`bf16_path`] has bf16 products, else [`Precision::F32`]. On
+    /// a CPU without bf16 hardware a bf16 run is an f32 run, bit for bit:
+    /// the fused ops and the subnormal flush that go with bf16 products
+    /// (`Mlp`'s `linear_relu`, the policy's squash, Adam's flush) switch
+    /// off with them, so no half-changed numerics are left behind.
+    pub fn resolved(self) -> Self {
+        match self {
+            Precision::Bf16 if bf16_path() == Bf16Path::F32 => Precision::F32,
+            p => p,
+        }
+    }
+
     /// `"f32"` or `"bf16"`, as in config files.
     pub fn name(self) -> &'static str {
         match self {
@@ -85,8 +98,10 @@ pub fn precision() -> Precision {
 }
 
 /// Runs `f` with products in `precision` on this thread (restored after,
-/// also on a panic).
+/// also on a panic). The scope holds [`Precision::resolved`]: bf16 on a
+/// machine without bf16 products is f32.
 pub fn with_precision<R>(precision: Precision, f: impl FnOnce() -> R) -> R {
+    let precision = precision.resolved();
     struct Restore(Precision);
     impl Drop for Restore {
         fn drop(&mut self) {
@@ -104,7 +119,8 @@ pub enum Bf16Path {
     Amx,
     /// AVX-512 with the BF16 extension, `VDPBF16PS`.
     Avx512Bf16,
-    /// No bf16 hardware: faer's f32 products.
+    /// faer's f32 products (no bf16 hardware, or forced by
+    /// [`BF16_PATH_VAR`]); [`Precision::Bf16`] is then exactly f32.
     F32,
 }
 
@@ -113,7 +129,17 @@ impl Bf16Path {
         match self {
             Bf16Path::Amx => "amx-bf16",
             Bf16Path::Avx512Bf16 => "avx512-bf16",
-            Bf16Path::F32 => "f32 (no bf16 hardware)",
+            Bf16Path::F32 => "f32",
+        }
+    }
+
+    /// The path [`BF16_PATH_VAR`] names: `amx`, `avx512-bf16` or `f32`.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name.trim() {
+            "amx" | "amx-bf16" => Some(Bf16Path::Amx),
+            "avx512-bf16" | "avx512bf16" => Some(Bf16Path::Avx512Bf16),
+            "f32" => Some(Bf16Path::F32),
+            _ => None,
         }
     }
 
@@ -133,13 +159,35 @@ impl fmt::Display for Bf16Path {
     }
 }
 
-/// The path of this process's bf16 products: the first available of AMX,
-/// AVX512-BF16 and f32, detected once (the first call asks Linux for the
-/// AMX tile state).
+/// The environment variable that forces [`bf16_path`]: `amx`,
+/// `avx512-bf16` or `f32`, so one machine with AMX can test every path
+/// (`.ci/run` runs mes-nn's and mes-sac's tests with `f32`).
+pub const BF16_PATH_VAR: &str = "MES_BF16_PATH";
+
+/// The path of this process's bf16 products: the one [`BF16_PATH_VAR`]
+/// names, else the first available of AMX, AVX512-BF16 and f32, chosen
+/// once (the first call asks Linux for the AMX tile state). A forced path
+/// this machine lacks, or a value that names none, is said once on stderr
+/// and the detected path is used.
 pub fn bf16_path() -> Bf16Path {
     static PATH: OnceLock<Bf16Path> = OnceLock::new();
     *PATH.get_or_init(|| {
-        [Bf16Path::Amx, Bf16Path::Avx512Bf16].into_iter().find(|p| p.available()).unwrap_or(Bf16Path::F32)
+        let detected =
+            [Bf16Path::Amx, Bf16Path::Avx512Bf16].into_iter().find(|p| p.available()).unwrap_or(Bf16Path::F32);
+        let Ok(value) = std::env::var(BF16_PATH_VAR) else { return detected };
+        match Bf16Path::parse(&value) {
+            Some(p) if p.available() => p,
+            Some(p) => {
+                eprintln!("{BF16_PATH_VAR}={value}: this machine cannot run {p}; bf16 products run on {detected}");
+                detected
+            }
+            None => {
+                eprintln!(
+                    "{BF16_PATH_VAR}={value:?} names no path (amx, avx512-bf16 or f32); bf16 products run on {detected}"
+                );
+                detected
+            }
+        }
     })
 }
 

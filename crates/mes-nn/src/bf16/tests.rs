@@ -421,7 +421,9 @@ fn the_scope_sets_graphs_products_and_the_join_helper() {
         let g = crate::Graph::<f32>::new();
         (crate::precision(), g.precision(), crate::join(crate::precision, crate::precision), a.matmul(&a))
     });
-    assert_eq!((inner, graph, left, right), (Precision::Bf16, Precision::Bf16, Precision::Bf16, Precision::Bf16));
+    // Without bf16 products the scope holds f32 (Precision::resolved).
+    let want = if bf16_path() == Bf16Path::F32 { Precision::F32 } else { Precision::Bf16 };
+    assert_eq!((inner, graph, left, right), (want, want, want, want));
     assert_eq!(crate::precision(), Precision::F32, "restored");
     assert_eq!(
         bf16_path() == Bf16Path::F32,
@@ -518,4 +520,26 @@ fn bf16_time_breakdown() {
         crate::matmul::matmul(&mut c, Operand::Plain(&a), Operand::Plain(&b), false, Precision::F32, Keep::No)
     });
     eprintln!("f32 (faer): {f32:.1} us");
+}
+
+/// `MES_BF16_PATH` names each path, and a run under it uses the path it
+/// names where this machine has it (`.ci/run` runs the tests so with
+/// `f32`, which every machine has: the fallback is tested on AMX hosts).
+#[test]
+fn the_forced_path_is_the_one_used() {
+    assert_eq!(Bf16Path::parse("amx"), Some(Bf16Path::Amx));
+    assert_eq!(Bf16Path::parse(" avx512-bf16 "), Some(Bf16Path::Avx512Bf16));
+    assert_eq!(Bf16Path::parse("f32"), Some(Bf16Path::F32));
+    assert_eq!(Bf16Path::parse("fp16"), None);
+    for p in [Bf16Path::Amx, Bf16Path::Avx512Bf16, Bf16Path::F32] {
+        assert_eq!(Bf16Path::parse(p.name()), Some(p), "{p}");
+    }
+    if let Some(forced) = std::env::var(crate::BF16_PATH_VAR).ok().and_then(|v| Bf16Path::parse(&v))
+        && forced.available()
+    {
+        assert_eq!(bf16_path(), forced);
+    }
+    // bf16 without bf16 products resolves to f32, and only then.
+    assert_eq!(Precision::Bf16.resolved() == Precision::F32, bf16_path() == Bf16Path::F32);
+    assert_eq!(Precision::F32.resolved(), Precision::F32);
 }

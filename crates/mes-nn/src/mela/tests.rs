@@ -6,9 +6,19 @@ use crate::{Activation, MlpConfig};
 fn small_config() -> MultiExpertConfig {
     MultiExpertConfig {
         obs_dim: 10,
-        gate: MlpConfig { sizes: vec![10, 16, 3], hidden: Activation::Relu, output: Activation::Identity },
+        gate: MlpConfig {
+            sizes: vec![10, 16, 3],
+            hidden: Activation::Relu,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         gate_inputs: (0..10).collect(),
-        expert: MlpConfig { sizes: vec![4, 16, 16, 3], hidden: Activation::Relu, output: Activation::Tanh },
+        expert: MlpConfig {
+            sizes: vec![4, 16, 16, 3],
+            hidden: Activation::Relu,
+            output: Activation::Tanh,
+            norm: Default::default(),
+        },
         expert_inputs: vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7], vec![0, 2, 8, 9]],
     }
 }
@@ -103,9 +113,19 @@ fn gradients_reach_the_gate_and_every_expert() {
 fn mela_gradient_check_in_f64() {
     let config = MultiExpertConfig {
         obs_dim: 5,
-        gate: MlpConfig { sizes: vec![3, 4, 2], hidden: Activation::Tanh, output: Activation::Identity },
+        gate: MlpConfig {
+            sizes: vec![3, 4, 2],
+            hidden: Activation::Tanh,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         gate_inputs: vec![0, 2, 4],
-        expert: MlpConfig { sizes: vec![2, 3, 2], hidden: Activation::Tanh, output: Activation::Tanh },
+        expert: MlpConfig {
+            sizes: vec![2, 3, 2],
+            hidden: Activation::Tanh,
+            output: Activation::Tanh,
+            norm: Default::default(),
+        },
         expert_inputs: vec![vec![0, 1], vec![3, 4]],
     };
     let net = MelaNet::<f32>::new(&config, &mut seeded_rng(5)).unwrap().cast::<f64>();

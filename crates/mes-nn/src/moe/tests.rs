@@ -5,9 +5,19 @@ use crate::{Activation, MlpConfig};
 fn config() -> MultiExpertConfig {
     MultiExpertConfig {
         obs_dim: 9,
-        gate: MlpConfig { sizes: vec![3, 8, 2], hidden: Activation::Relu, output: Activation::Identity },
+        gate: MlpConfig {
+            sizes: vec![3, 8, 2],
+            hidden: Activation::Relu,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         gate_inputs: vec![6, 7, 8],
-        expert: MlpConfig { sizes: vec![3, 16, 4], hidden: Activation::Relu, output: Activation::Tanh },
+        expert: MlpConfig {
+            sizes: vec![3, 16, 4],
+            hidden: Activation::Relu,
+            output: Activation::Tanh,
+            norm: Default::default(),
+        },
         expert_inputs: vec![vec![0, 1, 2], vec![3, 4, 5]],
     }
 }
@@ -68,9 +78,19 @@ fn gradients_reach_the_gate_and_every_expert() {
 fn squashed_config() -> MultiExpertConfig {
     MultiExpertConfig {
         obs_dim: 5,
-        gate: MlpConfig { sizes: vec![3, 4, 2], hidden: Activation::Tanh, output: Activation::Identity },
+        gate: MlpConfig {
+            sizes: vec![3, 4, 2],
+            hidden: Activation::Tanh,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         gate_inputs: vec![0, 2, 4],
-        expert: MlpConfig { sizes: vec![2, 3, 4], hidden: Activation::Tanh, output: Activation::Identity },
+        expert: MlpConfig {
+            sizes: vec![2, 3, 4],
+            hidden: Activation::Tanh,
+            output: Activation::Identity,
+            norm: Default::default(),
+        },
         expert_inputs: vec![vec![0, 1], vec![3, 4]],
     }
 }

@@ -191,6 +191,24 @@ fn reductions() {
     check("mean_rows", vec![rand(3, 4, -1.0, 1.0, 19)], &|g, v| g.mean_rows(v[0]));
 }
 
+/// Every input of the row-wise layer norm, a row of near-equal values
+/// (small variance, where the `eps` matters) among them.
+#[test]
+fn layer_norm() {
+    let mut x = rand(4, 6, -2.0, 2.0, 40);
+    for c in 0..6 {
+        x.data_mut()[18 + c] = 0.5 + 1e-3 * c as f64;
+    }
+    let ins = vec![x, rand(1, 6, 0.5, 1.5, 41), rand(1, 6, -0.5, 0.5, 42)];
+    check("layer_norm", ins, &|g, v| g.layer_norm(v[0], v[1], v[2]));
+    check("linear -> layer_norm -> relu", vec![rand(3, 4, -1.0, 1.0, 43), rand(4, 5, -1.0, 1.0, 44)], &|g, v| {
+        let z = g.matmul(v[0], v[1]);
+        let (gain, offset) = (g.input(Tensor::full(1, 5, 1.2)), g.input(Tensor::full(1, 5, 0.1)));
+        let n = g.layer_norm(z, gain, offset);
+        g.tanh(n)
+    });
+}
+
 #[test]
 fn minimum() {
     check("minimum", vec![away_from_zero(3, 4, 20), away_from_zero(3, 4, 21)], &|g, v| g.minimum(v[0], v[1]));

@@ -6,6 +6,7 @@ mod binary;
 mod columns;
 mod matmul;
 pub(crate) mod mix;
+pub mod norm;
 mod reduce;
 pub(crate) mod softmax;
 mod squash;
@@ -24,6 +25,7 @@ pub(crate) enum Op<T> {
     MatMul(Var, Var),
     Linear(Var, Var, Var),
     LinearRelu(Var, Var, Var),
+    LayerNorm(Var, Var, Var),
     Binary(binary::BinaryKind, Var, Var),
     Min(Var, Var),
     Unary(unary::UnaryKind<T>, Var),
@@ -47,7 +49,7 @@ impl<T: Scalar> Op<T> {
                 f(*a);
                 f(*b);
             }
-            Op::Linear(x, w, b) | Op::LinearRelu(x, w, b) => {
+            Op::Linear(x, w, b) | Op::LinearRelu(x, w, b) | Op::LayerNorm(x, w, b) => {
                 f(*x);
                 f(*w);
                 f(*b);
@@ -76,6 +78,7 @@ impl<T: Scalar> Op<T> {
             Op::MatMul(a, b) => matmul::backward(*a, *b, g, bp),
             Op::Linear(x, w, b) => matmul::backward_linear(*x, *w, *b, g, bp),
             Op::LinearRelu(x, w, b) => matmul::backward_linear_relu((*x, *w, *b), out, g, bp),
+            Op::LayerNorm(x, gain, offset) => norm::backward((*x, *gain, *offset), g, bp),
             Op::Binary(kind, a, b) => binary::backward(*kind, *a, *b, g, bp),
             Op::Min(a, b) => binary::backward_min(*a, *b, g, bp),
             Op::Unary(kind, a) => unary::backward(kind, *a, out, g, bp),

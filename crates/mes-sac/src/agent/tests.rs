@@ -79,7 +79,8 @@ fn two_threads_give_the_one_thread_result_bit_for_bit() {
 
 /// `sac.precision = "bf16"`: the same seed gives the same bits, on one
 /// thread or two (the split tapes run their products in bf16 too), and
-/// numbers of their own where the CPU has bf16 products.
+/// numbers of their own where the CPU has bf16 products; on the f32 path
+/// (no bf16 hardware, or `MES_BF16_PATH=f32`) exactly f32's bits.
 #[test]
 fn bf16_updates_are_deterministic_and_thread_independent() {
     for variant in [Variant::ValueNet, Variant::TwinQ] {
@@ -230,4 +231,43 @@ fn update_noise_of_the_wrong_shape_is_an_error() {
     let err = sac.update_with_noise(&batch(0), &eps, &short, None).unwrap_err().to_string();
     assert!(err.contains("eps_next"), "{err}");
     assert_eq!(sac.updates(), 0);
+}
+
+/// `critic_norm = "layer"`: every critic (and V, and each target) carries
+/// a norm after each hidden layer; an update moves the norms' gains and
+/// offsets, gives the same bits on a rerun and on two threads (the split
+/// tapes run the normed critics too), and differs from the plain critics.
+#[test]
+fn layer_normed_critics_train_and_are_thread_independent() {
+    let run_normed = |variant, precision, threads| {
+        let config = SacConfig { variant, precision, critic_norm: mes_nn::Norm::Layer, ..SacConfig::default() };
+        let mut rng = seeded_rng(3);
+        let mut sac = Sac::new(config, OBS, ACT, &mut rng).unwrap();
+        assert_eq!(sac.q1.norms().len(), 2);
+        assert!(
+            sac.actor.params().len()
+                == Sac::new(SacConfig::default(), OBS, ACT, &mut seeded_rng(3)).unwrap().actor.params().len()
+        );
+        let gains_before = sac.q1.norms()[0].gain.clone();
+        sac.threads = threads;
+        mes_nn::set_threads(threads);
+        let b = batch(0);
+        let stats: Vec<String> = (0..3).map(|_| format!("{:?}", sac.update(&b, &mut rng).unwrap())).collect();
+        mes_nn::set_threads(1);
+        assert_ne!(sac.q1.norms()[0].gain, gains_before, "{variant:?}: the norm's gain did not move");
+        if let Some((v, t)) = &sac.v {
+            assert!(v.norms().len() == 2 && t.norms().len() == 2);
+        }
+        (fingerprint(&sac), stats)
+    };
+    for variant in [Variant::ValueNet, Variant::TwinQ] {
+        for precision in [Precision::F32, Precision::Bf16] {
+            let one = run_normed(variant, precision, 1);
+            assert_eq!(one, run_normed(variant, precision, 1), "{variant:?} {precision}: rerun differs");
+            assert_eq!(one, run_normed(variant, precision, 2), "{variant:?} {precision}: two threads differ");
+            assert!(one.1.iter().all(|s| !s.contains("NaN") && !s.contains("inf")), "{:?}", one.1);
+        }
+        let plain = run(variant, 0.0, 1);
+        assert_ne!(run_normed(variant, Precision::F32, 1).1, plain.1, "{variant:?}: the norm changed nothing");
+    }
 }

@@ -10,7 +10,12 @@ const ACT: usize = 2;
 const B: usize = 5;
 
 fn net(input: usize, output: usize, seed: u64) -> Mlp<f64> {
-    let cfg = MlpConfig { sizes: vec![input, 6, output], hidden: Activation::Tanh, output: Activation::Identity };
+    let cfg = MlpConfig {
+        sizes: vec![input, 6, output],
+        hidden: Activation::Tanh,
+        output: Activation::Identity,
+        norm: Default::default(),
+    };
     Mlp::<f32>::new(cfg, &mut seeded_rng(seed)).unwrap().cast()
 }
 

@@ -8,7 +8,12 @@ use crate::{ActorKind, CloneConfig, SacConfig, TrainConfig, Trainer, Variant, cl
 
 #[test]
 fn clone_loss_gradient() {
-    let cfg = MlpConfig { sizes: vec![3, 6, 4], hidden: Activation::Tanh, output: Activation::Identity };
+    let cfg = MlpConfig {
+        sizes: vec![3, 6, 4],
+        hidden: Activation::Tanh,
+        output: Activation::Identity,
+        norm: Default::default(),
+    };
     let mut net: Mlp<f64> = Mlp::<f32>::new(cfg, &mut seeded_rng(1)).unwrap().cast();
     let obs: Tensor<f64> = uniform(5, 3, -1.0, 1.0, &mut seeded_rng(2));
     let target: Tensor<f64> = uniform(5, 2, -0.9, 0.9, &mut seeded_rng(3));
