@@ -22,6 +22,8 @@ mod experts_tests;
 #[cfg(test)]
 mod replay_tests;
 #[cfg(test)]
+mod safety_tests;
+#[cfg(test)]
 mod train_tests;
 
 use anyhow::Result;
@@ -65,6 +67,7 @@ enum Command {
 }
 
 fn main() -> Result<()> {
+    quiet_on_a_closed_pipe();
     match Cli::parse().command {
         Command::Bench(args) => bench::run(&args),
         Command::Pipeline(args) => pipeline::run(&args),
@@ -79,6 +82,19 @@ fn main() -> Result<()> {
         Command::RecordReference(args) => play::record(&args),
         Command::Ship(args) => ship::run(&args),
         Command::Tsne(args) => tsne::run(&args),
+    }
+}
+
+/// A closed pipe (`cargo xtask gate-trace ... | head`) ends the process
+/// quietly, as it ends `ls`: Rust ignores SIGPIPE, so without this every
+/// `println!` after the reader left panics with "failed printing to
+/// stdout: Broken pipe".
+fn quiet_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: first thing in main, before any other thread exists; it only
+    // restores the signal's default disposition.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 

@@ -27,6 +27,10 @@ pub struct ShipArgs {
     /// Extra README text (e.g. what it scored).
     #[arg(long, default_value = "")]
     note: String,
+    /// Replace an expert already at `--out` (also how to refresh one in
+    /// place, `--run E --out E`).
+    #[arg(long)]
+    force: bool,
 }
 
 /// The files of checkpoint `dir` that a shipped expert holds: `state.json`,
@@ -45,38 +49,104 @@ fn checkpoint_files(dir: &Path) -> Result<Vec<String>> {
     Ok(names)
 }
 
+/// Ships into a temporary sibling of `--out`, then swaps it in: a failed
+/// or killed ship leaves the old expert as it was, an expert is never a
+/// mix of two checkpoints, and `--run E --out E` (with `--force`) reads
+/// every file before anything of `E` changes.
 pub fn run(args: &ShipArgs) -> Result<()> {
     let ck = resolve_checkpoint(&args.run)?;
     let config = RunConfig::load(&ck.join("config.toml"))?;
-    if ck.join("replay.safetensors").exists() {
-        eprintln!("note: the replay buffer is not shipped");
+    let occupied = std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some());
+    if occupied && !args.force {
+        bail!(
+            "{} already holds files (an expert?): pass --force to replace it with {} (the old one stays until the new one is complete)",
+            args.out.display(),
+            ck.display()
+        );
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut copied = checkpoint_files(&ck)?;
-    for name in &copied {
-        let from = ck.join(name);
-        std::fs::copy(&from, args.out.join(name)).with_context(|| format!("copying {}", from.display()))?;
-    }
+    let copied = checkpoint_files(&ck)?;
     if !copied.iter().any(|n| n == "actor.safetensors") || !copied.iter().any(|n| n == "state.json") {
         bail!("{}: not a checkpoint (no actor.safetensors / state.json)", ck.display());
     }
+    if ck.join("replay.safetensors").exists() {
+        eprintln!("note: the replay buffer is not shipped");
+    }
+    let tmp = sibling(&args.out, "ship-tmp")?;
+    let _ = std::fs::remove_dir_all(&tmp);
+    let shipped = write_expert(args, &ck, &config, copied, &tmp);
+    let shipped = shipped.and_then(|files| swap_in(&tmp, &args.out).map(|()| files));
+    let files = match shipped {
+        Ok(files) => files,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(e);
+        }
+    };
+    println!(
+        "{}",
+        serde_json::json!({"shipped": args.out.display().to_string(), "from": ck.display().to_string(), "files": files})
+    );
+    Ok(())
+}
+
+/// `DIR/.NAME.TAG-PID` beside `out`.
+fn sibling(out: &Path, tag: &str) -> Result<PathBuf> {
+    let name = out.file_name().with_context(|| format!("--out {}: no directory name", out.display()))?;
+    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    Ok(parent.join(format!(".{}.{tag}-{}", name.to_string_lossy(), std::process::id())))
+}
+
+/// Puts the finished `tmp` where `out` is: the old `out` moves aside,
+/// `tmp` takes its name, the old one is removed (moved back if the second
+/// rename fails).
+fn swap_in(tmp: &Path, out: &Path) -> Result<()> {
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+    }
+    if !out.exists() {
+        return std::fs::rename(tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()));
+    }
+    let old = sibling(out, "ship-old")?;
+    std::fs::rename(out, &old).with_context(|| format!("moving {} aside", out.display()))?;
+    if let Err(e) = std::fs::rename(tmp, out) {
+        let _ = std::fs::rename(&old, out);
+        return Err(e).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()));
+    }
+    std::fs::remove_dir_all(&old).with_context(|| format!("removing the old expert {}", old.display()))
+}
+
+/// Every file of the expert from `ck` into `dir` (made here); returns
+/// the files' names.
+fn write_expert(
+    args: &ShipArgs,
+    ck: &Path,
+    config: &RunConfig,
+    mut copied: Vec<String>,
+    dir: &Path,
+) -> Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    for name in &copied {
+        let from = ck.join(name);
+        std::fs::copy(&from, dir.join(name)).with_context(|| format!("copying {}", from.display()))?;
+    }
+    mes_sac::run_dir::mark(dir, "expert")?;
     // A stage-2 run's record of what it was synthesised from and how it started.
     let run_dir = ck.parent().filter(|p| p.ends_with("checkpoints")).and_then(Path::parent);
     for name in ["synthesis.json", "start.json"] {
         if let Some(from) = run_dir.map(|d| d.join(name)).filter(|f| f.is_file()) {
-            std::fs::copy(&from, args.out.join(name)).with_context(|| format!("copying {}", from.display()))?;
+            std::fs::copy(&from, dir.join(name)).with_context(|| format!("copying {}", from.display()))?;
             copied.push(name.to_string());
         }
     }
     let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)?;
     let kind = state.get("actor_kind").and_then(|k| k.as_str()).unwrap_or("mlp").to_owned();
     let what = if kind == "mlp" { "expert" } else { "MES policy" };
-    let (observation, use_lines) = if config.env.name == "dual_arm" {
-        dual_arm_observation(&config, &args.out)?
-    } else {
-        quadruped_observation(&config, &kind, &args.out)?
+    let (observation, use_lines) = match config.env.name.as_str() {
+        "dual_arm" => dual_arm_observation(config, &args.out)?,
+        "quadruped" => quadruped_observation(config, &kind, &args.out)?,
+        _ => plain_observation(config, &args.out)?,
     };
-    std::fs::write(args.out.join("observation.json"), serde_json::to_string_pretty(&observation)? + "\n")?;
+    std::fs::write(dir.join("observation.json"), serde_json::to_string_pretty(&observation)? + "\n")?;
     let commit = git_commit().unwrap_or_else(|| "unknown".into());
     let readme = format!(
         "# Shipped {what} `{name}` ({kind} actor)\n\n\
@@ -96,12 +166,8 @@ pub fn run(args: &ShipArgs) -> Result<()> {
         out = args.out.display(),
         note = args.note,
     );
-    std::fs::write(args.out.join("README.md"), readme)?;
-    println!(
-        "{}",
-        serde_json::json!({"shipped": args.out.display().to_string(), "from": ck.display().to_string(), "files": copied})
-    );
-    Ok(())
+    std::fs::write(dir.join("README.md"), readme)?;
+    Ok(copied)
 }
 
 /// The quadruped's observation variables and action mapping, and the
@@ -126,6 +192,17 @@ fn quadruped_observation(config: &RunConfig, kind: &str, out: &Path) -> Result<(
          - Watch: `cargo xtask play --checkpoint {out} --out DIR`\n"
     );
     Ok((observation, lines))
+}
+
+/// Any other env's (Pendulum's, a user's) widths, and the evaluate line.
+fn plain_observation(config: &RunConfig, out: &Path) -> Result<(serde_json::Value, String)> {
+    let env = config.make_env()?;
+    let observation = serde_json::json!({
+        "env": config.env.name,
+        "obs_dim": env.observation_space().dim(),
+        "act_dim": env.action_space().dim(),
+    });
+    Ok((observation, format!("- Evaluate: `cargo xtask eval --checkpoint {}`\n", out.display())))
 }
 
 /// A dual-arm expert's observation (the run's selected variables) and action.
@@ -166,6 +243,17 @@ pub fn adopt(dir: &Path, out: &Path) -> Result<()> {
     if out.join("checkpoints/latest").exists() {
         bail!("{} already holds a run; continue it with --resume {0}", out.display());
     }
+    // The expert is copied into `out`: the same directory (or one inside
+    // it) would be read while written.
+    let (from, to) = (std::fs::canonicalize(dir)?, std::path::absolute(out)?);
+    if to.starts_with(&from) || std::fs::canonicalize(out).is_ok_and(|o| from.starts_with(o)) {
+        bail!(
+            "--out {} is the expert {} itself (or inside it): --resume-from copies the expert into a new run directory; choose another --out",
+            out.display(),
+            dir.display()
+        );
+    }
+    mes_sac::run_dir::claim(out, "run", false)?;
     let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)
         .with_context(|| format!("parsing {}", ck.join("state.json").display()))?;
     let epoch = state.get("epoch").and_then(|e| e.as_u64()).unwrap_or(0);

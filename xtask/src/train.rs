@@ -36,6 +36,10 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Train into `--out` even though it holds files mes did not write
+    /// (they may be replaced).
+    #[arg(long, conflicts_with_all = ["resume", "resume_from"])]
+    force: bool,
     #[command(flatten)]
     output: Output,
 }
@@ -79,6 +83,7 @@ pub fn train(args: &TrainArgs) -> Result<()> {
             if out.join("checkpoints/latest").exists() {
                 bail!("{} already holds a run; continue it with --resume {0} or choose another --out", out.display());
             }
+            mes_sac::run_dir::claim(&out, "run", args.force)?;
             (config, out, false)
         }
     };

@@ -110,6 +110,8 @@ fn unwritable_checkpoints_fail_before_any_epoch() {
     let dir = std::env::temp_dir().join(format!("mes-unwritable-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
+    // A run directory of ours (marked), broken.
+    mes_sac::run_dir::mark(&dir, "run").unwrap();
     std::fs::write(dir.join("checkpoints"), "not a directory").unwrap();
     let err = format!("{:#}", train_run(&config(), &dir, false).unwrap_err());
     assert!(err.contains("checkpoints cannot be written"), "{err}");
@@ -150,5 +152,42 @@ fn out_of_range_counts_are_refused_and_a_warm_up_only_run_makes_no_update() {
     c.sac.learning_starts = 100_000;
     let trainer = train_run(&c, &dir, false).unwrap();
     assert_eq!(trainer.sac().updates(), 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Item 5 of the reliability issue: while a training process writes a
+/// run directory, a second writer is refused, told the holder's pid, and
+/// the first one's files are untouched; after it is killed (SIGKILL
+/// leaves no stale lock) the run resumes.
+#[test]
+fn a_second_writer_is_refused_while_a_run_is_training() {
+    let dir = std::env::temp_dir().join(format!("mes-two-writers-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut proc = Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "train_tests::child_training_process", "--ignored", "--nocapture"])
+        .env("MES_CHILD_RUN", &dir)
+        .env("MES_FAULT_STALL_AFTER_LOG", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    while !dir.join("stalled").exists() {
+        assert!(started.elapsed() < Duration::from_secs(300), "the child never reached the stall point");
+        assert!(proc.try_wait().unwrap().is_none(), "the child exited before the stall point");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let log = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+    for resume in [false, true] {
+        let err = format!("{:#}", train_run(&config(), &dir, resume).unwrap_err());
+        assert!(err.contains(&format!("process {}", proc.id())), "{err}");
+    }
+    assert_eq!(std::fs::read_to_string(dir.join("log.csv")).unwrap(), log, "the refused writer wrote");
+    Command::new("kill").args(["-9", &proc.id().to_string()]).status().unwrap();
+    proc.wait().unwrap();
+    std::fs::remove_file(dir.join("stalled")).unwrap();
+    let mut c = config();
+    c.train.epochs = 1;
+    train_run(&c, &dir, false).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }

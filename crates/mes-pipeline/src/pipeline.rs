@@ -228,6 +228,9 @@ impl Pipeline {
 
     /// All three steps; the summary is also written to `OUT/pipeline.json`.
     pub fn run(&self) -> Result<serde_json::Value> {
+        // One pipeline per directory for the whole run (each stage's
+        // trainer also locks its own run directory).
+        let _lock = mes_sac::run_dir::RunLock::acquire(&self.out)?;
         let experts = self.run_stage1()?;
         let stage2 = self.run_stage2(&experts)?;
         self.evaluate(&experts, &stage2)
@@ -236,7 +239,7 @@ impl Pipeline {
     /// The stage-1 run directory of each expert (trained into
     /// `OUT/experts/<name>/`, or the reused run).
     pub fn run_stage1(&self) -> Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(&self.out).with_context(|| format!("creating {}", self.out.display()))?;
+        claim::claim_pipeline_dir(&self.out)?;
         stage1(&self.config, &self.out, &self.options, &self.expert_configs)
     }
 
@@ -395,9 +398,13 @@ fn stage2(p: &Pipeline, expert_dirs: &[PathBuf]) -> Result<PathBuf> {
     // The gate's own stream, so resuming rebuilds the same starting actor.
     let actor = synthesise(experts.clone(), &synthesis, &mut seeded_rng(stage2.train.seed ^ 0x6761_7465))?;
     let stage2_dir = out.join("stage2");
-    std::fs::create_dir_all(&stage2_dir)?;
     let toml = stage2.to_toml();
     let resume = stage2_dir.join("checkpoints/latest").exists();
+    if resume {
+        mes_sac::run_dir::mark(&stage2_dir, "run")?;
+    } else {
+        mes_sac::run_dir::claim(&stage2_dir, "run", false)?;
+    }
     let (env, eval_env) = (stage2.make_env()?, stage2.make_env()?);
     let (sac, train) = (stage2.sac.clone(), stage2.train.clone());
     let record_path = stage2_dir.join("synthesis.json");
@@ -619,6 +626,7 @@ fn task_name(t: &mes_sim::tasks::TaskConfig) -> &'static str {
     }
 }
 
+mod claim;
 mod summary;
 #[cfg(test)]
 mod tests;

@@ -18,6 +18,14 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
         );
     }
     let toml = config.to_toml();
+    // A fresh run replaces config.toml and the logs: only in a directory
+    // mes made (or a new one). A resumed run's directory is a run already
+    // (one from before the marker existed gets it now).
+    if resume {
+        mes_sac::run_dir::mark(out, "run")?;
+    } else {
+        mes_sac::run_dir::claim(out, "run", false)?;
+    }
     let (env, eval_env) = (config.make_env()?, config.make_env()?);
     let mut trainer = if resume {
         Trainer::resume(config.sac.clone(), config.train.clone(), env, eval_env, out, toml.clone())

@@ -16,6 +16,14 @@ pub enum SacError {
     Checkpoint { path: PathBuf, message: String },
     #[error(transparent)]
     Nn(#[from] mes_nn::NnError),
+    /// Another process writes this run directory now.
+    #[error(
+        "{dir} is being written by {holder} (it holds {dir}/.mes-lock); wait for it to finish or choose another directory"
+    )]
+    Locked { dir: PathBuf, holder: String },
+    /// A directory that holds files mes did not write.
+    #[error("{dir}: {message}")]
+    Foreign { dir: PathBuf, message: String },
     /// The environment does not fit the agent (spaces, observation width).
     #[error("environment: {0}")]
     Env(String),

@@ -50,6 +50,7 @@ mod losses;
 mod policy;
 mod q_bias;
 mod replay;
+pub mod run_dir;
 mod synthesis;
 mod trainer;
 

@@ -58,6 +58,8 @@ pub struct Trainer {
     pub(crate) hook: Option<Box<dyn RewardHook>>,
     out: PathBuf,
     log: EpochLog,
+    /// Held while the trainer lives: one writer per run directory.
+    _lock: crate::run_dir::RunLock,
 }
 
 impl std::fmt::Debug for Trainer {
@@ -90,7 +92,7 @@ impl Trainer {
         }
         let mut rng = seeded_rng(train.seed);
         let agent = Sac::new(sac, obs_dim, act_dim, &mut rng)?;
-        std::fs::create_dir_all(out).map_err(|source| SacError::Io { path: out.into(), source })?;
+        let lock = crate::run_dir::RunLock::acquire(out)?;
         // The smoothness loss needs the measured joint positions of every transition.
         let q_dim = if agent.config.smoothness > 0.0 { act_dim } else { 0 };
         let replay = ReplayBuffer::new(agent.config.buffer_size, obs_dim, act_dim, q_dim);
@@ -106,6 +108,7 @@ impl Trainer {
             hook: None,
             log: EpochLog::new(out),
             out: out.to_path_buf(),
+            _lock: lock,
         })
     }
 

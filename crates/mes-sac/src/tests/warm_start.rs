@@ -134,6 +134,7 @@ fn a_resume_without_its_buffer_refills_the_warm_up_before_updating() {
     let mut t = Trainer::new(sac.clone(), train(1), env(), env(), &out, String::new()).unwrap();
     t.run().unwrap();
     assert_eq!(t.sac().updates(), 50, "updates after the 150 warm-up steps");
+    drop(t); // one writer per run directory: the first trainer lets go
     let mut t = Trainer::resume(sac, train(2), env(), env(), &out, String::new()).unwrap();
     assert_eq!(t.replay_len(), 0, "the checkpoint holds no buffer");
     t.run().unwrap();
