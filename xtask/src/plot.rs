@@ -25,12 +25,15 @@ pub struct PlotArgs {
     /// Plot title.
     #[arg(long, default_value = "evaluation return")]
     pub title: String,
+    /// The `log.csv` column to plot (e.g. `q_bias`, the critics' bias).
+    #[arg(long, default_value = "eval_return_mean")]
+    pub column: String,
 }
 
 /// Per group: env steps -> evaluation returns of each seed.
 type Curves = BTreeMap<String, BTreeMap<u64, Vec<f64>>>;
 
-fn read_curves(runs: &Path, filter: Option<&str>) -> Result<Curves> {
+fn read_curves(runs: &Path, filter: Option<&str>, column: &str) -> Result<Curves> {
     let mut curves = Curves::new();
     for entry in std::fs::read_dir(runs).with_context(|| format!("reading {}", runs.display()))? {
         let dir = entry?.path();
@@ -46,7 +49,7 @@ fn read_curves(runs: &Path, filter: Option<&str>) -> Result<Curves> {
         let col = |name: &str| {
             header.iter().position(|h| *h == name).with_context(|| format!("{}: no column {name}", log.display()))
         };
-        let (steps, ret) = (col("env_steps")?, col("eval_return_mean")?);
+        let (steps, ret) = (col("env_steps")?, col(column)?);
         for line in lines {
             let cells: Vec<&str> = line.split(',').collect();
             let (Some(s), Some(r)) = (cells.get(steps), cells.get(ret)) else { continue };
@@ -56,14 +59,25 @@ fn read_curves(runs: &Path, filter: Option<&str>) -> Result<Curves> {
         }
     }
     if curves.is_empty() {
-        bail!("no <name>-s<seed>/log.csv with evaluations under {}", runs.display());
+        bail!("no <name>-s<seed>/log.csv with a {column} column under {}", runs.display());
     }
     Ok(curves)
 }
 
 pub fn run(args: &PlotArgs) -> Result<()> {
-    let curves = read_curves(&args.runs, args.filter.as_deref())?;
-    let mut csv = String::from("group,env_steps,seeds,eval_return_mean,eval_return_min,eval_return_max\n");
+    let csv_path = args.out.with_extension("csv");
+    // `--out RUN/log` would replace the run's own training log.
+    if csv_path.file_name().is_some_and(|n| n == "log.csv")
+        || mes_sac::run_dir::is_marked(csv_path.parent().unwrap_or(Path::new(".")))
+    {
+        bail!(
+            "--out {}: that is inside a run directory (or its log.csv); write the plot elsewhere",
+            args.out.display()
+        );
+    }
+    let curves = read_curves(&args.runs, args.filter.as_deref(), &args.column)?;
+    let c = &args.column;
+    let mut csv = format!("group,env_steps,seeds,{c}_mean,{c}_min,{c}_max\n");
     for (group, points) in &curves {
         for (steps, rs) in points {
             let mean = rs.iter().sum::<f64>() / rs.len() as f64;
@@ -71,18 +85,17 @@ pub fn run(args: &PlotArgs) -> Result<()> {
             csv.push_str(&format!("{group},{steps},{},{mean:.2},{lo:.2},{hi:.2}\n", rs.len()));
         }
     }
-    let csv_path = args.out.with_extension("csv");
     if let Some(parent) = csv_path.parent() {
         std::fs::create_dir_all(parent)?;
     }
     std::fs::write(&csv_path, &csv).with_context(|| format!("writing {}", csv_path.display()))?;
     let svg_path = args.out.with_extension("svg");
-    draw(&curves, &svg_path, &args.title)?;
+    draw(&curves, &svg_path, &args.title, c)?;
     println!("wrote {} and {}", svg_path.display(), csv_path.display());
     Ok(())
 }
 
-fn draw(curves: &Curves, path: &Path, title: &str) -> Result<()> {
+fn draw(curves: &Curves, path: &Path, title: &str, column: &str) -> Result<()> {
     let all = curves.values().flat_map(|p| p.iter());
     let max_steps = all.clone().map(|(s, _)| *s).max().unwrap_or(1) as f64;
     let (lo, hi) = all.flat_map(|(_, r)| r.iter()).fold((0.0f64, f64::NEG_INFINITY), |(a, b), &r| (a.min(r), b.max(r)));
@@ -93,8 +106,9 @@ fn draw(curves: &Curves, path: &Path, title: &str) -> Result<()> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..max_steps, (lo - 20.0)..(hi.max(0.0) + 20.0))?;
-    chart.configure_mesh().x_desc("env steps").y_desc("deterministic eval return").draw()?;
+        .build_cartesian_2d(0.0..max_steps, (lo - 0.05 * (hi - lo) - 1.0)..(hi.max(0.0) + 0.05 * (hi - lo) + 1.0))?;
+    let y = if column == "eval_return_mean" { "deterministic eval return" } else { column };
+    chart.configure_mesh().x_desc("env steps").y_desc(y).draw()?;
     for (i, (group, points)) in curves.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         let stat = |f: &dyn Fn(&[f64]) -> f64| points.iter().map(|(s, r)| (*s as f64, f(r))).collect::<Vec<_>>();

@@ -64,6 +64,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         out: args.out.join("curves"),
         filter: None,
         title: "deterministic evaluation return (10 episodes)".into(),
+        column: "eval_return_mean".into(),
     })?;
     let names: Vec<&str> = configs.iter().map(|(n, _)| n.as_str()).collect();
     let summary = summarise(&args.out, &names, args.seeds, args.checkpoint_steps)?;

@@ -54,7 +54,8 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
         // A fresh run clones its actor; a resumed one whose checkpoint holds
         // no replay buffer only refills it with demonstrations (so it is not
         // bit-identical to an uninterrupted run).
-        if !resume || trainer.replay_len() == 0 {
+        // A kept demonstration buffer is not checkpointed: a resume refills it.
+        if !resume || trainer.replay_len() == 0 || ws.keep_demos {
             let report = crate::warm_start::warm_start(config, ws, &mut trainer, !resume)?;
             let name = if resume { "warm_start_refill.json" } else { "warm_start.json" };
             let text = serde_json::to_string_pretty(&report)?;

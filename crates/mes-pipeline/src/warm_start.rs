@@ -46,6 +46,12 @@ pub struct WarmStart {
     /// Cloning settings; absent: demonstrations only fill the replay buffer.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clone: Option<CloneConfig>,
+    /// Keep the demonstrations in a buffer of their own and draw each
+    /// batch half from it, half from online replay (RLPD's symmetric
+    /// sampling, `mes_sac::Trainer::keep_demos`), instead of mixing them
+    /// into replay where online data soon outnumbers them. Off by default.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub keep_demos: bool,
 }
 
 impl WarmStart {
@@ -109,6 +115,9 @@ pub fn warm_start(
     trainer: &mut Trainer,
     clone_actor: bool,
 ) -> Result<WarmStartReport> {
+    if ws.keep_demos {
+        trainer.keep_demos();
+    }
     if config.env.name == "dual_arm" {
         // The env's own script for its task (`validate` matched the two);
         // its scripted partner and hand start afresh at each reset.
@@ -241,5 +250,22 @@ mod tests {
         let err = RunConfig::parse(&with_warm_start(&pregrasp, "baseline_grasp"), p).unwrap_err().to_string();
         assert!(err.contains("grasp task only"), "{err}");
         RunConfig::parse(&with_warm_start(grasp, "baseline_grasp"), p).unwrap();
+    }
+
+    /// The learner configs parse and validate; `keep_demos` is read, and
+    /// left out of a config that does not set it (so recorded configs'
+    /// `config.toml` stay as they were).
+    #[test]
+    fn learner_configs_load_and_keep_demos_round_trips() {
+        let root = crate::workspace_root();
+        let demos = RunConfig::load(&root.join("configs/learner/trot_finetune_ln_demos.toml")).unwrap();
+        demos.validate().unwrap();
+        assert!(demos.warm_start.as_ref().unwrap().keep_demos);
+        assert_eq!(demos.sac.critic_norm, mes_nn::Norm::Layer);
+        assert!(demos.to_toml().contains("keep_demos = true"));
+        let plain = RunConfig::load(&root.join("configs/experts/trot.toml")).unwrap();
+        assert!(!plain.warm_start.as_ref().unwrap().keep_demos);
+        let toml = plain.to_toml();
+        assert!(!toml.contains("keep_demos") && !toml.contains("critic_norm"), "{toml}");
     }
 }

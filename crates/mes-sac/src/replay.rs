@@ -109,23 +109,17 @@ impl ReplayBuffer {
     /// # Panics
     /// If the buffer is empty.
     pub fn sample(&self, batch: usize, rng: &mut Rng) -> Batch {
-        assert!(self.len > 0, "sampling an empty replay buffer");
-        let idx: Vec<usize> = (0..batch).map(|_| rng.random_range(0..self.len)).collect();
-        let gather = |src: &[f32], width: usize| {
-            let mut data = Vec::with_capacity(batch * width);
-            for &i in &idx {
-                data.extend_from_slice(&src[i * width..(i + 1) * width]);
-            }
-            Tensor::from_vec(batch, width, data).expect("sized")
-        };
-        Batch {
-            obs: gather(&self.obs, self.obs_dim),
-            act: gather(&self.act, self.act_dim),
-            reward: gather(&self.reward, 1),
-            next_obs: gather(&self.next_obs, self.obs_dim),
-            done: gather(&self.done, 1),
-            joint_pos: gather(&self.joint_pos, self.q_dim),
-        }
+        sample_from(&[(self, batch)], rng)
+    }
+
+    /// RLPD's symmetric sampling: half of `batch` from `demos` (the first
+    /// rows), half from `online`; all from `demos` while `online` is empty.
+    ///
+    /// # Panics
+    /// If both are empty, or their widths differ.
+    pub fn sample_symmetric(online: &ReplayBuffer, demos: &ReplayBuffer, batch: usize, rng: &mut Rng) -> Batch {
+        let from_demos = if online.is_empty() { batch } else { batch / 2 };
+        sample_from(&[(demos, from_demos), (online, batch - from_demos)], rng)
     }
 
     /// The buffer as named tensors plus `(len, pos, capacity)`, for checkpoints.
@@ -177,10 +171,71 @@ impl ReplayBuffer {
     }
 }
 
+/// `n` rows drawn uniformly with replacement from each `(buffer, n)` in
+/// turn (indices drawn in that order), stacked into one batch.
+fn sample_from(parts: &[(&ReplayBuffer, usize)], rng: &mut Rng) -> Batch {
+    let first = parts[0].0;
+    let batch: usize = parts.iter().map(|(_, n)| n).sum();
+    let mut idx = Vec::with_capacity(batch);
+    for (buf, n) in parts {
+        assert!(*n == 0 || buf.len > 0, "sampling an empty replay buffer");
+        assert!((buf.obs_dim, buf.act_dim, buf.q_dim) == (first.obs_dim, first.act_dim, first.q_dim), "widths differ");
+        idx.extend((0..*n).map(|_| (*buf, rng.random_range(0..buf.len))));
+    }
+    let gather = |field: fn(&ReplayBuffer) -> (&[f32], usize)| {
+        let width = field(first).1;
+        let mut data = Vec::with_capacity(batch * width);
+        for &(buf, i) in &idx {
+            data.extend_from_slice(&field(buf).0[i * width..(i + 1) * width]);
+        }
+        Tensor::from_vec(batch, width, data).expect("sized")
+    };
+    Batch {
+        obs: gather(|b| (&b.obs, b.obs_dim)),
+        act: gather(|b| (&b.act, b.act_dim)),
+        reward: gather(|b| (&b.reward, 1)),
+        next_obs: gather(|b| (&b.next_obs, b.obs_dim)),
+        done: gather(|b| (&b.done, 1)),
+        joint_pos: gather(|b| (&b.joint_pos, b.q_dim)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use mes_nn::seeded_rng;
+
+    /// Half the batch from the demonstrations (the first rows), half from
+    /// online replay; all demonstrations while there is no online data.
+    #[test]
+    fn symmetric_sampling_takes_half_from_each_buffer() {
+        let (mut online, mut demos) = (ReplayBuffer::new(10, 1, 1, 0), ReplayBuffer::new(10, 1, 1, 0));
+        for i in 0..5 {
+            demos.push(&[-1.0 - i as f32], &[0.0], 0.0, &[0.0], false, &[]);
+        }
+        let all = ReplayBuffer::sample_symmetric(&online, &demos, 8, &mut seeded_rng(1));
+        assert!(all.obs.data().iter().all(|&x| x < 0.0));
+        for i in 0..5 {
+            online.push(&[1.0 + i as f32], &[0.0], 0.0, &[0.0], false, &[]);
+        }
+        let b = ReplayBuffer::sample_symmetric(&online, &demos, 9, &mut seeded_rng(1));
+        let (d, o) = b.obs.data().split_at(4);
+        assert!(d.iter().all(|&x| x < 0.0) && o.iter().all(|&x| x > 0.0), "{:?}", b.obs.data());
+        assert_eq!(b.reward.rows(), 9);
+    }
+
+    /// `sample` draws what it drew before symmetric sampling existed: the
+    /// indices in order, one generator draw each.
+    #[test]
+    fn sample_draws_one_index_per_row_in_order() {
+        let mut rb = ReplayBuffer::new(100, 1, 1, 0);
+        for i in 0..50 {
+            rb.push(&[i as f32], &[0.0], 0.0, &[0.0], false, &[]);
+        }
+        let mut rng = seeded_rng(3);
+        let want: Vec<f32> = (0..16).map(|_| rng.random_range(0..50usize) as f32).collect();
+        assert_eq!(rb.sample(16, &mut seeded_rng(3)).obs.data(), &want[..]);
+    }
 
     #[test]
     fn ring_overwrites_the_oldest_and_samples_stored_rows() {

@@ -58,6 +58,8 @@ pub struct Trainer {
     pub(crate) hook: Option<Box<dyn RewardHook>>,
     out: PathBuf,
     log: EpochLog,
+    /// Demonstrations kept apart from online replay ([`Trainer::keep_demos`]).
+    demos: Option<ReplayBuffer>,
     /// Held while the trainer lives: one writer per run directory.
     _lock: crate::run_dir::RunLock,
 }
@@ -108,6 +110,7 @@ impl Trainer {
             hook: None,
             log: EpochLog::new(out),
             out: out.to_path_buf(),
+            demos: None,
             _lock: lock,
         })
     }
@@ -165,6 +168,23 @@ impl Trainer {
         self.replay.len()
     }
 
+    /// From now on [`Trainer::push_transition`] keeps demonstrations in a
+    /// buffer of their own, and each batch draws half from it and half from
+    /// online replay (RLPD's symmetric sampling), beyond the paper. Not
+    /// saved in checkpoints: a resumed run refills it.
+    pub fn keep_demos(&mut self) {
+        if self.demos.is_none() {
+            let q_dim = self.replay.joint_pos_dim();
+            let (od, ad) = (self.sac.obs_dim, self.sac.act_dim);
+            self.demos = Some(ReplayBuffer::new(self.sac.config.buffer_size, od, ad, q_dim));
+        }
+    }
+
+    /// Transitions in the demonstration buffer (0 without [`Trainer::keep_demos`]).
+    pub fn demo_len(&self) -> usize {
+        self.demos.as_ref().map_or(0, ReplayBuffer::len)
+    }
+
     /// Stores a transition that did not come from this trainer's env (a
     /// demonstration; after a resume without a stored buffer, a refill).
     /// `joint_pos` is `q_t` in action units when `sac.smoothness > 0`
@@ -194,7 +214,8 @@ impl Trainer {
                 joint_pos.len()
             )));
         }
-        self.replay.push(obs, action, reward as f32, next_obs, terminated, &joint_pos[..q_dim]);
+        let buffer = self.demos.as_mut().unwrap_or(&mut self.replay);
+        buffer.push(obs, action, reward as f32, next_obs, terminated, &joint_pos[..q_dim]);
         Ok(())
     }
 
@@ -330,11 +351,17 @@ impl Trainer {
             self.progress.env_steps += 1;
             // A run resumed without its buffer refills the warm-up first (with
             // the policy's actions, as env_steps is past learning_starts).
-            let filled = self.replay.len() >= self.sac.config.learning_starts;
+            let filled = self.replay.len() + self.demo_len() >= self.sac.config.learning_starts;
             if self.progress.env_steps > self.sac.config.learning_starts as u64 && filled {
                 let t = Instant::now();
                 for _ in 0..self.sac.config.updates_per_step {
-                    let batch = self.replay.sample(self.sac.config.batch_size, &mut self.rng);
+                    let size = self.sac.config.batch_size;
+                    let batch = match &self.demos {
+                        Some(d) if !d.is_empty() => {
+                            ReplayBuffer::sample_symmetric(&self.replay, d, size, &mut self.rng)
+                        }
+                        _ => self.replay.sample(size, &mut self.rng),
+                    };
                     let s = self.sac.update(&batch, &mut self.rng).map_err(|e| self.with_epoch(e))?;
                     accumulate(&mut stats_sum, &s);
                 }

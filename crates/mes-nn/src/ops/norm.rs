@@ -47,38 +47,40 @@ pub(super) fn backward<T: Scalar>((x, gain, offset): (Var, Var, Var), g: &Tensor
     let (xv, gv) = (bp.value(x), bp.value(gain));
     let (rows, cols) = xv.shape();
     let n = T::from_f64(cols as f64);
-    let mut xhat = bp.scratch(1, cols);
-    let mut d = bp.scratch(1, cols);
+    let (mut xhat_t, mut d_t) = (bp.scratch(1, cols), bp.scratch(1, cols));
+    // Slices taken once: every `data_mut` call marks packed forms stale.
+    let (xhat, d, gain_v) = (xhat_t.data_mut(), d_t.data_mut(), gv.data());
+    let (wants_x, wants_gain, wants_offset) = (bp.wants(x), bp.wants(gain), bp.wants(offset));
     for r in 0..rows {
         let (xr, gr) = (xv.row(r), g.row(r));
         let mean = xr.iter().fold(T::ZERO, |s, &v| s + v) / n;
         let var = xr.iter().fold(T::ZERO, |s, &v| s + (v - mean) * (v - mean)) / n;
         let inv_std = T::ONE / (var + T::from_f64(LAYER_NORM_EPS)).sqrt();
         for c in 0..cols {
-            xhat.data_mut()[c] = (xr[c] - mean) * inv_std;
-            d.data_mut()[c] = gr[c] * gv.data()[c];
+            xhat[c] = (xr[c] - mean) * inv_std;
+            d[c] = gr[c] * gain_v[c];
         }
-        if bp.wants(x) {
-            let mean_d = d.data().iter().fold(T::ZERO, |s, &v| s + v) / n;
-            let mean_dx = d.data().iter().zip(xhat.data()).fold(T::ZERO, |s, (&a, &b)| s + a * b) / n;
+        if wants_x {
+            let mean_d = d.iter().fold(T::ZERO, |s, &v| s + v) / n;
+            let mean_dx = d.iter().zip(xhat.iter()).fold(T::ZERO, |s, (&a, &b)| s + a * b) / n;
             let slot = bp.slot(x).row_mut(r);
             for c in 0..cols {
-                slot[c] += inv_std * (d.data()[c] - mean_d - xhat.data()[c] * mean_dx);
+                slot[c] += inv_std * (d[c] - mean_d - xhat[c] * mean_dx);
             }
         }
-        if bp.wants(gain) {
+        if wants_gain {
             let slot = bp.slot(gain).data_mut();
             for c in 0..cols {
-                slot[c] += gr[c] * xhat.data()[c];
+                slot[c] += gr[c] * xhat[c];
             }
         }
-        if bp.wants(offset) {
+        if wants_offset {
             let slot = bp.slot(offset).data_mut();
             for c in 0..cols {
                 slot[c] += gr[c];
             }
         }
     }
-    bp.recycle(xhat);
-    bp.recycle(d);
+    bp.recycle(xhat_t);
+    bp.recycle(d_t);
 }

@@ -172,3 +172,23 @@ fn keep_best_keeps_the_checkpoint_of_the_best_evaluation() {
     assert!(out.join("checkpoints/latest").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `keep_demos`: pushed demonstrations go to their own buffer, never into
+/// online replay; with no online data yet every batch is demonstrations,
+/// and the epoch trains (the buffer fill that gates updates counts both).
+#[test]
+fn kept_demonstrations_stay_apart_from_online_replay() {
+    let sac = SacConfig { learning_starts: 20, ..small() };
+    let mut t = pendulum_trainer(sac, "keep-demos");
+    t.keep_demos();
+    for i in 0..40 {
+        let x = i as f32 / 40.0;
+        t.push_transition(&[1.0, x, 0.0], &[0.5], -0.5, &[1.0, x, 0.1], false, &[]).unwrap();
+    }
+    assert_eq!((t.replay_len(), t.demo_len()), (0, 40));
+    t.run_epoch().unwrap();
+    assert_eq!(t.demo_len(), 40, "online steps went into the demonstrations");
+    assert_eq!(t.replay_len(), 200);
+    // learning_starts counts env steps (SB3); the buffers are full enough from the first.
+    assert_eq!(t.sac().updates(), 180, "every step after the learning start updates");
+}
