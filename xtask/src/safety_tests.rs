@@ -166,3 +166,40 @@ fn a_closed_pipe_ends_the_process_quietly() {
     assert_eq!(status.signal(), Some(libc::SIGPIPE), "{status:?}: {stderr}");
     assert!(!stderr.contains("Broken pipe"), "{stderr}");
 }
+
+/// "Also": `--resume` of a run whose `config.toml` was edited (here its
+/// learning rate) is refused, naming the changed line; with
+/// `--allow-config-change` it resumes and the change is kept in the run's
+/// `config_changes.log`. A changed `--epochs` is what a resume is for.
+/// `compute.json` keeps one entry per segment.
+#[test]
+fn a_resume_with_an_edited_config_is_refused_unless_allowed() {
+    use clap::Parser;
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        train: crate::train::TrainArgs,
+    }
+    let dir = temp("edited");
+    train_run(&tiny(), &dir, false).unwrap();
+    let resume = |extra: &[&str]| {
+        let mut args = vec!["train", "--resume", dir.to_str().unwrap(), "--epochs", "2", "--quiet", "--json"];
+        args.extend(extra);
+        crate::train::train(&Cli::try_parse_from(args).unwrap().train)
+    };
+    let text = std::fs::read_to_string(dir.join("config.toml")).unwrap();
+    let lr = text.lines().find(|l| l.starts_with("lr = ")).unwrap().to_string();
+    std::fs::write(dir.join("config.toml"), text.replace(&lr, "lr = 0.01")).unwrap();
+    let err = format!("{:#}", resume(&[]).unwrap_err());
+    assert!(err.contains("+ lr = 0.01") && err.contains(&format!("- {lr}")), "{err}");
+    assert_eq!(std::fs::read_to_string(dir.join("checkpoints/latest")).unwrap().trim(), "epoch-000001");
+    resume(&["--allow-config-change"]).unwrap();
+    let log = std::fs::read_to_string(dir.join("config_changes.log")).unwrap();
+    assert!(log.contains("+ lr = 0.01"), "{log}");
+    // compute.json says what each segment ran on, not only the last one.
+    let compute: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("compute.json")).unwrap()).unwrap();
+    let from: Vec<u64> = compute.as_array().unwrap().iter().map(|s| s["from_epoch"].as_u64().unwrap()).collect();
+    assert_eq!(from, [0, 1], "{compute}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -36,6 +36,11 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// With `--resume`: continue although the run's `config.toml` differs
+    /// from the one its checkpoint was trained with (the differing lines
+    /// are printed and kept in `config_changes.log`).
+    #[arg(long, requires = "resume")]
+    allow_config_change: bool,
     /// Train into `--out` even though it holds files mes did not write
     /// (they may be replaced).
     #[arg(long, conflicts_with_all = ["resume", "resume_from"])]
@@ -63,6 +68,9 @@ pub fn train(args: &TrainArgs) -> Result<()> {
                 config.train.threads = t;
             }
             config.validate().with_context(|| format!("{} with the command-line overrides", path.display()))?;
+            if args.resume.is_some() {
+                check_config_unchanged(&config, dir, args.allow_config_change)?;
+            }
             (config, dir.clone(), true)
         }
         None => {
@@ -92,6 +100,45 @@ pub fn train(args: &TrainArgs) -> Result<()> {
         config.train.progress = false;
     }
     run(config, &out, resume, args.output)
+}
+
+/// A resumed run trains with its directory's `config.toml`: refused when
+/// that differs from the checkpoint's own (an edited learning rate would
+/// otherwise apply silently from the middle of the run), except in what a
+/// resume may change (`train.epochs`, `train.threads`, `train.progress`).
+/// With `allow`, the differing lines are said and appended to
+/// `DIR/config_changes.log`.
+fn check_config_unchanged(config: &RunConfig, dir: &Path, allow: bool) -> Result<()> {
+    let ck = mes_sac::resolve_checkpoint(dir)?;
+    let path = ck.join("config.toml");
+    let Ok(was) = RunConfig::load(&path) else { return Ok(()) };
+    let normalise = |c: &RunConfig| {
+        let mut c = c.clone();
+        c.train.epochs = 0;
+        c.train.threads = 1;
+        c.train.progress = true;
+        c.to_toml()
+    };
+    let (now, then) = (normalise(config), normalise(&was));
+    if now == then {
+        return Ok(());
+    }
+    let (a, b): (Vec<&str>, Vec<&str>) = (then.lines().collect(), now.lines().collect());
+    let mut changes: Vec<String> = a.iter().filter(|l| !b.contains(l)).map(|l| format!("- {l}")).collect();
+    changes.extend(b.iter().filter(|l| !a.contains(l)).map(|l| format!("+ {l}")));
+    let listed = changes.join("\n");
+    if !allow {
+        bail!(
+            "{}: config.toml differs from its checkpoint's {} (- checkpoint, + now):\n{listed}\nrestore it, or resume with --allow-config-change",
+            dir.display(),
+            path.display()
+        );
+    }
+    eprintln!("resuming with a changed config (- checkpoint, + now):\n{listed}");
+    let log = dir.join("config_changes.log");
+    let mut text = std::fs::read_to_string(&log).unwrap_or_default();
+    text.push_str(&format!("resumed from {}:\n{listed}\n", ck.display()));
+    std::fs::write(&log, text).with_context(|| format!("writing {}", log.display()))
 }
 
 /// Trains (or resumes) one run into `out` and prints its summary.

@@ -41,15 +41,28 @@ pub fn train_run(config: &RunConfig, out: &Path, resume: bool) -> Result<Trainer
         .and_then(|()| std::fs::write(&probe, b""))
         .and_then(|()| std::fs::remove_file(&probe))
         .with_context(|| format!("{}: checkpoints cannot be written there", out.join("checkpoints").display()))?;
-    // Which arithmetic this run's products use (results differ between them).
+    // Which arithmetic each segment of the run used (results differ
+    // between them): one entry per start or resume, from its epoch on.
     let compute = serde_json::json!({
+        "from_epoch": trainer.epoch(),
         "precision": config.sac.precision.resolved().name(),
         "precision_asked": config.sac.precision.name(),
         "bf16_path": mes_nn::bf16_path().name(),
         "threads": config.train.threads,
     });
     let path = out.join("compute.json");
-    std::fs::write(&path, format!("{compute}\n")).with_context(|| format!("writing {}", path.display()))?;
+    let mut segments: Vec<serde_json::Value> = match std::fs::read_to_string(&path) {
+        Ok(text) if resume => match serde_json::from_str::<serde_json::Value>(&text) {
+            Ok(serde_json::Value::Array(a)) => a,
+            Ok(old) => vec![old],
+            Err(_) => Vec::new(),
+        },
+        _ => Vec::new(),
+    };
+    segments.retain(|s| s["from_epoch"].as_u64().is_none_or(|e| e < trainer.epoch() as u64));
+    segments.push(compute);
+    let text = serde_json::to_string_pretty(&segments)? + "\n";
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     if let Some(ws) = &config.warm_start {
         // A fresh run clones its actor; a resumed one whose checkpoint holds
         // no replay buffer only refills it with demonstrations (so it is not

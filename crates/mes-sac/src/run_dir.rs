@@ -30,7 +30,19 @@ impl RunLock {
         let path = dir.join(RUN_LOCK);
         let mut file =
             OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(io)?;
-        match file.try_lock() {
+        // A lock just released can stay held for a moment by a process that
+        // another thread of ours is spawning (its copy of our descriptors
+        // lives until it execs, longer on a loaded machine): ask again for
+        // up to a second before naming a holder.
+        let mut result = file.try_lock();
+        for _ in 0..20 {
+            if !matches!(result, Err(TryLockError::WouldBlock)) {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            result = file.try_lock();
+        }
+        match result {
             Ok(()) => {
                 file.set_len(0).map_err(io)?;
                 writeln!(file, "{}", std::process::id()).map_err(io)?;
