@@ -20,8 +20,8 @@
 use rapier3d::prelude::nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
-use super::arm::{ARM_JOINTS, ArmModel, IkConfig};
 use super::cell::{Cell, CellConfig, Side};
+use super::model::{ARM_JOINTS, ArmModel, IkConfig};
 
 /// The pusher's ball radius, m (`pregrasp_ee_tip` in the URDF).
 const BALL_RADIUS: f64 = 0.025;
@@ -112,8 +112,9 @@ impl Default for BaselineConfig {
 }
 
 impl BaselineConfig {
-    pub fn validate(&self) -> Result<(), crate::SimError> {
-        let check = |field: &str, v, lo, hi| crate::SimError::check_range(format!("baseline.{field}"), v, lo, hi);
+    pub fn validate(&self) -> Result<(), crate::error::SimError> {
+        let check =
+            |field: &str, v, lo, hi| crate::error::SimError::check_range(format!("baseline.{field}"), v, lo, hi);
         check("tilt_target", self.tilt_target, 0.1, 1.4)?;
         check("hand_over_margin", self.hand_over_margin, 0.0, 0.5)?;
         check("push_depth", self.push_depth, 0.0, 0.05)?;

@@ -12,9 +12,9 @@ use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 use serde::{Deserialize, Serialize};
 
-use super::arm::{ARM_JOINTS, ArmModel};
+use super::model::{ARM_JOINTS, ArmModel};
 use super::scene::{CellObject, CellSupport, insert_object, insert_support};
-use crate::SimError;
+use crate::error::SimError;
 
 /// Collision groups: arms, the fixed scene (table, wall), the object.
 const ARM: Group = Group::GROUP_1;
@@ -475,15 +475,17 @@ impl Cell {
 
     /// A recorder of this cell (call after placing the arms): both arms'
     /// links, the box as the object, table and wall once.
-    pub fn recorder(&self, title: &str, series: &[(&str, &str, &str)]) -> Result<crate::Recorder, SimError> {
-        let mut moving: Vec<(String, crate::ShapeRole, ColliderHandle)> = Vec::new();
+    pub fn recorder(&self, title: &str, series: &[(&str, &str, &str)]) -> Result<crate::recording::Recorder, SimError> {
+        let mut moving: Vec<(String, crate::recording::ShapeRole, ColliderHandle)> = Vec::new();
         for arm in &self.arms {
-            moving.extend(arm.colliders.iter().map(|(n, h)| (n.clone(), crate::ShapeRole::Link, *h)));
+            moving.extend(arm.colliders.iter().map(|(n, h)| (n.clone(), crate::recording::ShapeRole::Link, *h)));
         }
-        moving.extend(self.object_colliders.iter().map(|&c| ("object".to_owned(), crate::ShapeRole::Object, c)));
-        let mut r = crate::Recorder::from_physics(&self.pw, &moving, title, 25.0, series)?;
+        moving.extend(
+            self.object_colliders.iter().map(|&c| ("object".to_owned(), crate::recording::ShapeRole::Object, c)),
+        );
+        let mut r = crate::recording::Recorder::from_physics(&self.pw, &moving, title, 25.0, series)?;
         let p = self.object_pose().translation;
-        r.set_camera(crate::Camera { target: [p.x as f64, p.y as f64, 0.1], distance: 1.1 });
+        r.set_camera(crate::recording::Camera { target: [p.x as f64, p.y as f64, 0.1], distance: 1.1 });
         Ok(r)
     }
 
@@ -516,7 +518,7 @@ fn insert_arm(pw: &mut PhysicsWorld, model: &ArmModel, base: Pose, config: &Cell
         UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
     );
     let urdf = model.urdf();
-    let movable: Vec<&super::arm::ArmJoint> =
+    let movable: Vec<&super::model::ArmJoint> =
         model.joints().iter().chain(model.fingers().into_iter().flatten()).collect();
     let mut joints = Vec::new();
     for j in movable {

@@ -4,9 +4,9 @@
 
 use mes_pd::{JointConfig, JointLimits, LoopConfig, MultiRateLoop, PdGains, Plant};
 
-use super::arm::{ARM_JOINTS, ArmModel};
 use super::cell::{Cell, Side};
-use crate::SimError;
+use super::model::{ARM_JOINTS, ArmModel};
+use crate::error::SimError;
 
 /// Joint-impedance gains of the arm joints (N m/rad, N m s/rad), stiffer
 /// near the base than at the wrist: explicit PD at 400 Hz stays stable while

@@ -11,15 +11,15 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rapier3d::prelude::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use super::arm::{ARM_JOINTS, ArmModel};
 use super::baseline::{BaselineDualArm, Phase, ToolMapper, ToolTarget, iso, tilted_box_pose};
 use super::catalogue;
 use super::cell::{Cell, CellRanges, Side};
 use super::control::ArmControl;
 use super::env_config::{DualArmConfig, GraspStart};
+use super::model::{ARM_JOINTS, ArmModel};
 use super::rollout::ready_cell;
 use super::task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};
-use crate::SimError;
+use crate::error::SimError;
 
 /// The fingers' travel when open, m.
 const OPEN: f64 = 0.04;

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::baseline::BaselineConfig;
 use super::cell::CellConfig;
 use super::task::DualArmTask;
-use crate::SimError;
+use crate::error::SimError;
 
 /// A dual-arm env (section 5.3.2).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]

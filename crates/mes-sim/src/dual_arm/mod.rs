@@ -7,23 +7,23 @@
 //! mes-env's `Env` trait ([`DualArmEnv`], [`DualArmConfig`], [`DualArmTask`])
 //! with the state catalogue of [`catalogue::VARS`].
 
-mod arm;
 mod baseline;
 pub mod catalogue;
 mod cell;
 mod control;
 mod env;
 mod env_config;
+mod model;
 mod rollout;
 mod scene;
 mod task;
 
-pub use arm::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
 pub use baseline::{BaselineConfig, BaselineDualArm, GraspAt, Phase, ToolMapper, ToolTarget};
 pub use cell::{ArmCollisions, Cell, CellConfig, CellRanges, Side};
 pub use control::{ArmControl, arm_joint_configs};
 pub use env::DualArmEnv;
 pub use env_config::{ActionRanges, DualArmConfig, GraspStart, SensorNoise};
+pub use model::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
 pub use rollout::{
     DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline, sample,
     summarise,

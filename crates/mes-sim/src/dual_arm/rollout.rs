@@ -3,11 +3,11 @@
 
 use serde::Serialize;
 
-use super::arm::ArmModel;
 use super::baseline::{BaselineConfig, BaselineDualArm, Phase, ToolMapper};
 use super::cell::{Cell, CellConfig, Side};
 use super::control::ArmControl;
-use crate::SimError;
+use super::model::ArmModel;
+use crate::error::SimError;
 
 /// The baseline succeeds when the box tilted to at least this, deg,
 pub const TILT_FLOOR_DEG: f64 = 45.0;

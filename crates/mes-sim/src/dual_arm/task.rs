@@ -8,7 +8,7 @@ use std::sync::Arc;
 use mes_reward::{Reward, RewardBreakdown, TermInput};
 use serde::{Deserialize, Serialize};
 
-use crate::SimError;
+use crate::error::SimError;
 
 /// Which skill an env trains.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
@@ -154,7 +154,7 @@ impl DualArmReward {
 
     /// Eq. 10 on `m`; writes the weighted terms (summing to the return value).
     pub fn evaluate(&mut self, m: &DualArmMeasurement, targets: &DualArmTargets, terms: &mut [f64]) -> f64 {
-        const ZERO: [f64; 2 * super::arm::ARM_JOINTS + 2] = [0.0; 2 * super::arm::ARM_JOINTS + 2];
+        const ZERO: [f64; 2 * super::model::ARM_JOINTS + 2] = [0.0; 2 * super::model::ARM_JOINTS + 2];
         let zero = &ZERO[..m.qdot.len()];
         let both = m.finger_contact[0] && m.finger_contact[1];
         let inputs: Vec<TermInput<'_>> = self

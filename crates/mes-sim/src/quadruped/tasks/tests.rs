@@ -8,8 +8,11 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::*;
-use crate::reference::Reference;
-use crate::{BaselineTrot, QuadrupedConfig, QuadrupedEnv, Task, TrotConfig, play};
+use crate::quadruped::reference::Reference;
+use crate::quadruped::{
+    BaselineTrot, Measurement, QuadrupedConfig, QuadrupedEnv, QuadrupedModel, ResetContext, RobotState, Task,
+    TrotConfig, play,
+};
 
 pub(super) fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -23,7 +26,7 @@ pub(super) fn reference() -> Arc<Reference> {
     Arc::new(Reference::load(&root().join("assets/quadruped/trot_reference.csv")).unwrap())
 }
 
-fn tasks() -> Vec<Box<dyn crate::Task>> {
+fn tasks() -> Vec<Box<dyn Task>> {
     vec![
         Box::new(Stand::new(&reward("stand.toml"), 0.2).unwrap()),
         Box::new(GaitRecovery::new(&reward("gait_recovery.toml")).unwrap()),
@@ -34,7 +37,7 @@ fn tasks() -> Vec<Box<dyn crate::Task>> {
     ]
 }
 
-fn env(task: Box<dyn crate::Task>) -> QuadrupedEnv {
+fn env(task: Box<dyn Task>) -> QuadrupedEnv {
     QuadrupedEnv::new(QuadrupedConfig { episode_s: 4.0, ..QuadrupedConfig::default() }, task).unwrap()
 }
 
@@ -91,7 +94,7 @@ fn imitation_score(seed: u64, settle: usize, act: &mut dyn FnMut(&QuadrupedEnv) 
 
 #[test]
 fn replaying_the_reference_trot_scores_high_and_random_actions_low() {
-    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
+    let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
     let mut trot = BaselineTrot::new(&model, TrotConfig::default()).unwrap();
     // 3 s to settle the controller's velocity integral after a reference start.
     let replay = imitation_score(10, 75, &mut |e| {
@@ -171,8 +174,8 @@ fn robust_locomotion_switches_reward_at_the_thresholds() {
         RobustLocomotion::new(&reward("gait_recovery.toml"), &reward("locomotion.toml"), reference(), 0.5).unwrap();
     let split = task.term_names().iter().position(|n| n.starts_with("locomotion.")).unwrap();
     let mut terms = vec![0.0; task.term_names().len()];
-    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
-    let ctx = crate::ResetContext {
+    let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
+    let ctx = ResetContext {
         model: &model,
         nominal_q: &[0.0, 0.6, -1.2].repeat(4).try_into().unwrap(),
         nominal_height: 0.44,
@@ -181,8 +184,8 @@ fn robust_locomotion_switches_reward_at_the_thresholds() {
     let reference_start =
         (0..100).find(|&seed| task.initial_state(&mut ChaCha8Rng::seed_from_u64(seed), &ctx).q[1] != 0.0);
     assert!(reference_start.is_some());
-    let mut m = crate::Measurement { gravity: [0.0, 0.0, -1.0], ..Default::default() };
-    let mut active = |m: &crate::Measurement| {
+    let mut m = Measurement { gravity: [0.0, 0.0, -1.0], ..Default::default() };
+    let mut active = |m: &Measurement| {
         let out = task.evaluate(m, &mut terms);
         let (gr, loco) = terms.split_at(split);
         assert!((gr.iter().sum::<f64>() + loco.iter().sum::<f64>() - out.reward).abs() < 1e-9);
@@ -207,7 +210,7 @@ fn robust_locomotion_switches_reward_at_the_thresholds() {
 
 #[test]
 fn the_baseline_plays_through_the_trot_task_from_reference_starts() {
-    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
+    let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
     let mut trot = BaselineTrot::new(&model, TrotConfig::default()).unwrap();
     let mut e = env(Box::new(Trot::new(&reward("locomotion.toml"), reference()).unwrap()));
     let (summary, _) = play(&mut e, 5, 3.5, &mut |e, _| trot.act(e));
@@ -328,11 +331,11 @@ fn the_robust_reward_never_pays_more_fallen_than_a_perfect_trot() {
 /// standing, never a reference frame.
 #[test]
 fn robust_starts_cover_every_fallen_pose_and_standing() {
-    use crate::tasks::RobustStarts;
-    let model = crate::QuadrupedModel::load(crate::QuadrupedModel::default_path()).unwrap();
+    use super::RobustStarts;
+    let model = QuadrupedModel::load(QuadrupedModel::default_path()).unwrap();
     let nominal_q: [f64; 12] = [0.0, 0.6, -1.2].repeat(4).try_into().unwrap();
-    let ctx = crate::ResetContext { model: &model, nominal_q: &nominal_q, nominal_height: 0.44 };
-    let kind = |s: &crate::RobotState| {
+    let ctx = ResetContext { model: &model, nominal_q: &nominal_q, nominal_height: 0.44 };
+    let kind = |s: &RobotState| {
         let up = s.base_pose.rotation * rapier3d::prelude::Vector::new(0.0, 0.0, 1.0);
         if s.q == nominal_q {
             "standing"

@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use rapier3d::prelude::nalgebra::{self as na, Isometry3, Matrix6, Translation3, UnitQuaternion, Vector3, Vector6};
 use rapier3d_urdf::urdf_rs;
 
-use crate::SimError;
-use crate::model::parse_checked;
+use crate::error::SimError;
+use crate::urdf::parse_checked;
 
 /// Arm joints (revolute) from base to flange.
 pub const ARM_JOINTS: usize = 7;

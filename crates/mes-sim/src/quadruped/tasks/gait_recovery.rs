@@ -8,9 +8,9 @@ use rand_chacha::ChaCha8Rng;
 
 use super::reward_terms::{Targets, TaskReward};
 use super::rsi::{Fallen, fallen_state};
-use crate::SimError;
-use crate::task::{Measurement, Outcome, ResetContext, Task};
-use crate::world::RobotState;
+use crate::error::SimError;
+use crate::quadruped::task::{Measurement, Outcome, ResetContext, Task};
+use crate::quadruped::world::RobotState;
 
 /// Starts prone (40%), supine (40%) or on a side (20%) with random joints;
 /// terminates on legs colliding with each other only (the paper: on

@@ -6,8 +6,8 @@ use mes_env::Env;
 
 use super::tests::{reference, reward};
 use super::*;
-use crate::task::ResetContext;
-use crate::{BaselineTrot, QuadrupedConfig, QuadrupedEnv, QuadrupedModel, Task, TrotConfig};
+use crate::quadruped::task::ResetContext;
+use crate::quadruped::{BaselineTrot, QuadrupedConfig, QuadrupedEnv, QuadrupedModel, Task, TrotConfig};
 
 /// Return over one 10 s trot episode (or until it ends), with the mean of each term.
 fn trot_episode(seed: u64, act: &mut dyn FnMut(&QuadrupedEnv) -> Vec<f32>) -> (f64, Vec<(String, f64)>, usize) {

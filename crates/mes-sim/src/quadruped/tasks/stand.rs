@@ -8,9 +8,9 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
 use super::reward_terms::{Targets, TaskReward};
-use crate::SimError;
-use crate::task::{Measurement, Outcome, ResetContext, Task};
-use crate::world::RobotState;
+use crate::error::SimError;
+use crate::quadruped::task::{Measurement, Outcome, ResetContext, Task};
+use crate::quadruped::world::RobotState;
 
 /// Starts at the nominal stance with joints perturbed by up to
 /// `joint_noise` rad, the lowest foot 1 cm above the ground; terminates on
@@ -56,7 +56,7 @@ impl Task for Stand {
             ctx.nominal_q[i] + if noise > 0.0 { rng.random_range(-noise..=noise) } else { 0.0 }
         });
         // 1 cm above the ground for the perturbed legs, not the nominal ones.
-        let height = crate::env::nominal_height(ctx.model, &q);
+        let height = crate::quadruped::env::nominal_height(ctx.model, &q);
         RobotState {
             base_pose: Pose::translation(0.0, 0.0, (height + 0.01) as Real),
             base_linvel: Vector::ZERO,

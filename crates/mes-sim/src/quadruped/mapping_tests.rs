@@ -6,9 +6,9 @@ use std::sync::Arc;
 
 use mes_env::{Catalogue as _, Env};
 
-use crate::kinematics::foot_positions_in_base;
-use crate::tasks::{GaitRecovery, Trot};
-use crate::*;
+use super::kinematics::foot_positions_in_base;
+use super::tasks::{GaitRecovery, Trot};
+use super::*;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -68,7 +68,7 @@ fn one_action_box_covers_the_reference_trot_and_feet_above_the_hips() {
 fn trot_env(vars: &[&str]) -> QuadrupedEnv {
     let mut config = QuadrupedConfig { episode_s: 4.0, ..QuadrupedConfig::default() };
     config.observation.vars = vars.iter().map(|v| v.to_string()).collect();
-    let task = Trot::new(&crate::tests::reward_path("locomotion.toml"), reference()).unwrap();
+    let task = Trot::new(&super::tests::reward_path("locomotion.toml"), reference()).unwrap();
     QuadrupedEnv::new(config, Box::new(task)).unwrap()
 }
 
@@ -132,7 +132,7 @@ fn the_smoothness_joint_positions_are_those_the_action_was_chosen_on() {
 #[test]
 fn gait_recovery_uses_the_same_action_mapping_as_the_trot() {
     let trot = trot_env(&[]);
-    let task = GaitRecovery::new(&crate::tests::reward_path("gait_recovery.toml")).unwrap();
+    let task = GaitRecovery::new(&super::tests::reward_path("gait_recovery.toml")).unwrap();
     let rec = QuadrupedEnv::new(QuadrupedConfig::default(), Box::new(task)).unwrap();
     let q = [0.3; 12];
     assert_eq!(trot.action_for_targets(&q), rec.action_for_targets(&q));

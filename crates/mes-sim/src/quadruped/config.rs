@@ -7,13 +7,13 @@ use std::path::PathBuf;
 use mes_pd::{FilterConfig, JointConfig, JointLimits, LoopConfig, PdGains};
 use serde::{Deserialize, Serialize};
 
-use crate::SimError;
-use crate::faults::FaultConfig;
-use crate::model::{LEG_JOINTS, NUM_JOINTS, QuadrupedModel};
-use crate::push::PushConfig;
-use crate::randomisation::Randomisation;
-use crate::scene::Scene;
-use crate::world::PhysicsConfig;
+use super::faults::FaultConfig;
+use super::model::{LEG_JOINTS, NUM_JOINTS, QuadrupedModel};
+use super::push::PushConfig;
+use super::randomisation::Randomisation;
+use super::scene::Scene;
+use super::world::PhysicsConfig;
+use crate::error::SimError;
 
 /// The whole env.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]

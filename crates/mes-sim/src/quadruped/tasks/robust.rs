@@ -11,10 +11,10 @@ use serde::{Deserialize, Serialize};
 use super::gait_recovery::GaitRecovery;
 use super::rsi::{Fallen, fallen_state, standing_state};
 use super::trot::Trot;
-use crate::SimError;
-use crate::reference::Reference;
-use crate::task::{Measurement, Outcome, ResetContext, Task};
-use crate::world::RobotState;
+use crate::error::SimError;
+use crate::quadruped::reference::Reference;
+use crate::quadruped::task::{Measurement, Outcome, ResetContext, Task};
+use crate::quadruped::world::RobotState;
 
 /// Fallen: base below this height, m (section 5.4.1: 0.4).
 pub const FALLEN_HEIGHT: f64 = 0.4;

@@ -1,8 +1,8 @@
 //! The one action mapping every locomotion expert shares: an action in
 //! [-1, 1]^12 to joint targets, piecewise linear about the nominal stance.
 
-use crate::config::ControlConfig;
-use crate::model::{NUM_JOINTS, QuadrupedModel};
+use super::config::ControlConfig;
+use super::model::{NUM_JOINTS, QuadrupedModel};
 
 /// `target_j = nominal_j + a_j * (a_j < 0 ? below_j : above_j)`, rad; the PD
 /// loop then clamps targets to the joint limits. Symmetric per joint

@@ -5,10 +5,10 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
-use crate::kinematics::LegGeometry;
-use crate::reference::ReferenceFrame;
-use crate::task::ResetContext;
-use crate::world::RobotState;
+use crate::quadruped::kinematics::LegGeometry;
+use crate::quadruped::reference::ReferenceFrame;
+use crate::quadruped::task::ResetContext;
+use crate::quadruped::world::RobotState;
 
 /// Lying on the belly (prone), on the back (supine) or on one side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

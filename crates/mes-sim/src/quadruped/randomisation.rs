@@ -4,7 +4,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::SimError;
+use crate::error::SimError;
 
 /// Scale ranges `[min, max]` relative to the nominal value, sampled
 /// uniformly at every reset. Table 1's sets are [`Randomisation::training`]

@@ -5,9 +5,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::SimError;
-use crate::model::{LEG_JOINTS, LEGS};
-use crate::task::Measurement;
+use super::model::{LEG_JOINTS, LEGS};
+use super::task::Measurement;
+use crate::error::SimError;
 
 /// The robot's state at one phase of the reference cycle.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -7,9 +7,9 @@ use mes_env::Env;
 use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 
-use crate::faults::FaultKind;
-use crate::tasks::Stand;
-use crate::*;
+use super::faults::FaultKind;
+use super::tasks::Stand;
+use super::*;
 
 pub(crate) fn reward_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/rewards").join(name)

@@ -5,12 +5,12 @@
 use mes_env::{Env, Step};
 use serde::Serialize;
 
-use crate::SimError;
-use crate::baseline_trot::BaselineTrot;
-use crate::env::QuadrupedEnv;
-use crate::reference::Reference;
-use crate::task::Measurement;
-use crate::tasks::locomotion_terminated;
+use super::baseline::BaselineTrot;
+use super::env::QuadrupedEnv;
+use super::reference::Reference;
+use super::task::Measurement;
+use super::tasks::locomotion_terminated;
+use crate::error::SimError;
 
 /// How a run went.
 #[derive(Clone, Debug, PartialEq, Serialize)]

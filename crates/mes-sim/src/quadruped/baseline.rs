@@ -9,10 +9,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::SimError;
-use crate::kinematics::LegGeometry;
-use crate::model::QuadrupedModel;
-use crate::task::Measurement;
+use super::kinematics::LegGeometry;
+use super::model::QuadrupedModel;
+use super::task::Measurement;
+use crate::error::SimError;
 
 /// Gait parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]

@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use mes_reward::{ImitationInputs, Reward, RewardBreakdown, TermInput};
 
-use crate::SimError;
-use crate::task::Measurement;
+use crate::error::SimError;
+use crate::quadruped::task::Measurement;
 
 /// The quantity behind a task term name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

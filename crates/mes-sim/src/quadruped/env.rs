@@ -11,15 +11,16 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::glamx::EulerRot;
 use rapier3d::prelude::*;
 
-use crate::action_map::ActionMap;
-use crate::catalogue::{self, Catalogue as Columns};
-use crate::config::QuadrupedConfig;
-use crate::faults::Faults;
-use crate::model::{NUM_JOINTS, QuadrupedModel};
-use crate::randomisation::{DynamicsSample, Randomisation};
-use crate::sensors::{self, CONTACT_FORCE_THRESHOLD, Sensors, WorldPlant};
-use crate::task::{Measurement, ResetContext, Task};
-use crate::{SimError, World};
+use super::action_map::ActionMap;
+use super::catalogue::{self, Catalogue as Columns};
+use super::config::QuadrupedConfig;
+use super::faults::Faults;
+use super::model::{NUM_JOINTS, QuadrupedModel};
+use super::randomisation::{DynamicsSample, Randomisation};
+use super::sensors::{self, CONTACT_FORCE_THRESHOLD, Sensors, WorldPlant};
+use super::task::{Measurement, ResetContext, Task};
+use super::world::World;
+use crate::error::SimError;
 
 /// A quadruped task as an [`Env`]. Observations are the configured subset of
 /// the catalogue (see [`QuadrupedEnv::catalogue`]); actions are 12 values in
@@ -213,7 +214,7 @@ impl QuadrupedEnv {
 
     /// Changes the push magnitude range (N s) from the next push on, for curricula.
     pub fn set_push_magnitude(&mut self, magnitude: [f64; 2]) -> Result<(), SimError> {
-        let pushes = crate::push::PushConfig { magnitude, ..self.config.pushes };
+        let pushes = super::push::PushConfig { magnitude, ..self.config.pushes };
         pushes.validate()?;
         self.config.pushes = pushes;
         self.configured_pushes = magnitude;
@@ -446,7 +447,7 @@ impl Env for QuadrupedEnv {
 /// Base height with the legs at `q`, feet on z = 0 (the lowest foot sphere
 /// touching), base level.
 pub(crate) fn nominal_height(model: &QuadrupedModel, q: &[f64; NUM_JOINTS]) -> f64 {
-    let feet = crate::kinematics::foot_positions_in_base(model, q);
+    let feet = super::kinematics::foot_positions_in_base(model, q);
     let lowest = feet.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
     -lowest + model.foot_radius()
 }

@@ -5,7 +5,8 @@
 use mes_pd::{Butterworth, FilterBank, FilterConfig, Plant};
 use rapier3d::prelude::*;
 
-use crate::{SimError, World};
+use super::world::World;
+use crate::error::SimError;
 
 /// Channels of the filtered signal vector, in order.
 pub(crate) const LIN_VEL: std::ops::Range<usize> = 0..3;

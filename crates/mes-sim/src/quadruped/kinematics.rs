@@ -3,8 +3,8 @@
 
 use rapier3d::prelude::*;
 
-use crate::model::QuadrupedModel;
-use crate::world::{RobotState, World};
+use super::model::QuadrupedModel;
+use super::world::{RobotState, World};
 
 /// The pose and velocity of every link for `state`, indexed by link.
 #[derive(Clone, Debug)]

@@ -6,8 +6,8 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::SimError;
-use crate::world::{ROBOT, SCENE};
+use super::world::{ROBOT, SCENE};
+use crate::error::SimError;
 
 /// The scene, from TOML: `kind = "flat"`, `"planks"` or `"slippery"`.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]

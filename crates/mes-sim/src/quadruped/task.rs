@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use rand_chacha::ChaCha8Rng;
 
-use crate::model::QuadrupedModel;
-use crate::world::{ContactSummary, RobotState};
+use super::model::QuadrupedModel;
+use super::world::{ContactSummary, RobotState};
 
 /// The robot's state after a policy step: poses, base velocities and joint
 /// positions as simulated; joint velocities, torques and foot forces as

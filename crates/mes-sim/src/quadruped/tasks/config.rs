@@ -5,10 +5,13 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::{GaitRecovery, RobustLocomotion, RobustStarts, Stand, Trot};
-use crate::SimError;
-use crate::reference::Reference;
-use crate::task::Task;
+use super::gait_recovery::GaitRecovery;
+use super::robust::{RobustLocomotion, RobustStarts};
+use super::stand::Stand;
+use super::trot::Trot;
+use crate::error::SimError;
+use crate::quadruped::reference::Reference;
+use crate::quadruped::task::Task;
 
 /// A task and its files. Relative paths are resolved against a root
 /// directory given to [`TaskConfig::build`] (the workspace root for xtask).

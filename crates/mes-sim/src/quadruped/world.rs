@@ -5,9 +5,10 @@
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::model::{NUM_JOINTS, QuadrupedModel};
-use crate::scene::{Scene, SceneBuilt};
-use crate::{SimError, kinematics};
+use super::kinematics;
+use super::model::{NUM_JOINTS, QuadrupedModel};
+use super::scene::{Scene, SceneBuilt};
+use crate::error::SimError;
 
 /// Collision group of robot colliders.
 pub(crate) const ROBOT: Group = Group::GROUP_1;

@@ -10,10 +10,10 @@ use rand_chacha::ChaCha8Rng;
 
 use super::reward_terms::{Targets, TaskReward};
 use super::rsi::reference_state;
-use crate::SimError;
-use crate::reference::Reference;
-use crate::task::{Measurement, Outcome, ResetContext, Task};
-use crate::world::RobotState;
+use crate::error::SimError;
+use crate::quadruped::reference::Reference;
+use crate::quadruped::task::{Measurement, Outcome, ResetContext, Task};
+use crate::quadruped::world::RobotState;
 
 /// Locomotion's early termination (section 5.3.1): self-collision, a link
 /// other than a foot on the ground, or the base below 0.25 m.

@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::SimError;
+use crate::error::SimError;
 
 /// What happens to a faulty channel.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]

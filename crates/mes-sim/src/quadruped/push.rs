@@ -4,7 +4,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::SimError;
+use crate::error::SimError;
 
 /// Horizontal impulses on the base centre of mass, in a uniformly random
 /// direction, every `interval_s` (drawn uniformly) seconds.
