@@ -20,7 +20,8 @@
 use rapier3d::prelude::nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::prelude::*;
 
-use super::cell::{Cell, CellConfig, Side};
+use super::cell::{Cell, Side};
+use super::cell_config::CellConfig;
 use super::model::{ARM_JOINTS, ArmModel, IkConfig};
 
 /// The pusher's ball radius, m (`pregrasp_ee_tip` in the URDF).

@@ -13,10 +13,11 @@ use rapier3d::prelude::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vecto
 
 use super::baseline::{BaselineDualArm, Phase, ToolMapper, ToolTarget, iso, tilted_box_pose};
 use super::catalogue;
-use super::cell::{Cell, CellRanges, Side};
+use super::cell::{Cell, Side};
 use super::control::ArmControl;
 use super::env_config::{DualArmConfig, GraspStart};
 use super::model::{ARM_JOINTS, ArmModel};
+use super::randomisation::CellRanges;
 use super::rollout::ready_cell;
 use super::task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};
 use crate::error::SimError;

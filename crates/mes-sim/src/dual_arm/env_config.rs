@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::baseline::BaselineConfig;
-use super::cell::CellConfig;
+use super::cell_config::CellConfig;
 use super::task::DualArmTask;
 use crate::error::SimError;
 
@@ -178,7 +178,7 @@ impl DualArmConfig {
         range("topple_deg", self.topple_deg, self.pitch_target_deg, 180.0)?;
         self.cell.validate()?;
         // Every cell an episode can draw must be valid too.
-        let r = super::cell::CellRanges::default().scaled(self.randomisation_scale);
+        let r = super::randomisation::CellRanges::default().scaled(self.randomisation_scale);
         let c = &self.cell;
         if c.box_x.abs() + r.box_x > 0.3 {
             return Err(SimError::config(

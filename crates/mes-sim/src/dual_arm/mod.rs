@@ -10,25 +10,28 @@
 mod baseline;
 pub mod catalogue;
 mod cell;
+mod cell_config;
 mod control;
 mod env;
 mod env_config;
 mod model;
+mod randomisation;
 mod rollout;
 mod scene;
 mod task;
 
 pub use baseline::{BaselineConfig, BaselineDualArm, GraspAt, Phase, ToolMapper, ToolTarget};
-pub use cell::{ArmCollisions, Cell, CellConfig, CellRanges, Side};
+pub use cell::{ArmCollisions, Cell, Side};
+pub use cell_config::{CellConfig, CellObject, CellSupport};
 pub use control::{ArmControl, arm_joint_configs};
 pub use env::DualArmEnv;
 pub use env_config::{ActionRanges, DualArmConfig, GraspStart, SensorNoise};
 pub use model::{ARM_JOINTS, ArmJoint, ArmModel, IkConfig, IkResult};
+pub use randomisation::CellRanges;
 pub use rollout::{
     DualArmSample, DualArmSummary, HOLD_FLOOR_S, LIFT_FLOOR_M, TILT_FLOOR_DEG, ready_cell, run_baseline, sample,
     summarise,
 };
-pub use scene::{CellObject, CellSupport};
 pub use task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};
 
 #[cfg(test)]

@@ -4,7 +4,8 @@
 use serde::Serialize;
 
 use super::baseline::{BaselineConfig, BaselineDualArm, Phase, ToolMapper};
-use super::cell::{Cell, CellConfig, Side};
+use super::cell::{Cell, Side};
+use super::cell_config::CellConfig;
 use super::control::ArmControl;
 use super::model::ArmModel;
 use crate::error::SimError;

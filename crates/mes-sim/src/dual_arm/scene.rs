@@ -1,57 +1,14 @@
-//! The cell's object and its support (section 5.5's test scenes): the box
-//! or a torus, against the flat wall or a round one.
+//! Building the cell's object and its support (section 5.5's test scenes)
+//! into its rapier world: the box or a torus of capsules, against the flat
+//! wall, a round one or the grasp arm's base.
 
 use rapier3d::prelude::*;
-use serde::{Deserialize, Serialize};
 
-use super::cell::CellConfig;
-
-/// What lies against the support.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CellObject {
-    /// `box_size` edges, `box_mass`.
-    #[default]
-    Box,
-    /// A ring lying flat: its tube `box_size[2]` thick, its centre line of
-    /// radius `torus_radius`, `box_mass`; built of capsules.
-    Torus,
-}
-
-/// What the object leans on while it is tilted.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CellSupport {
-    /// A flat wall along x, its face at y = `wall_y`.
-    #[default]
-    Wall,
-    /// A vertical cylinder of radius `round_wall_radius` touching the plane
-    /// y = `wall_y` at x = 0, `wall_height` tall.
-    RoundWall,
-    /// The grasp arm's base (section 5.5, Figure 12 right): a block the
-    /// wall's length and height, `grasp_base_depth` deep behind the plane
-    /// y = `wall_y`, with the grasp arm standing on it behind the object
-    /// instead of across the table.
-    GraspBase,
-}
+use super::cell_config::{CellConfig, CellObject, CellSupport};
 
 /// Capsules in a torus: enough that the ring's sides are round to the
 /// fingers (each spans 30 deg).
 const TORUS_SEGMENTS: usize = 12;
-
-impl CellConfig {
-    /// The object's bounding box at rest (x, y, z edges, m): what the
-    /// scripted baseline plans its push and grasp on.
-    pub fn object_extent(&self) -> [f64; 3] {
-        match self.object {
-            CellObject::Box => self.box_size,
-            CellObject::Torus => {
-                let d = 2.0 * self.torus_radius + self.box_size[2];
-                [d, d, self.box_size[2]]
-            }
-        }
-    }
-}
 
 /// Inserts the support as fixed colliders built by `fixed(builder, x, y, z, friction)`.
 pub(super) fn insert_support(

@@ -15,6 +15,7 @@ use super::action_map::ActionMap;
 use super::catalogue::{self, Catalogue as Columns};
 use super::config::QuadrupedConfig;
 use super::faults::Faults;
+use super::kinematics::nominal_height;
 use super::model::{NUM_JOINTS, QuadrupedModel};
 use super::randomisation::{DynamicsSample, Randomisation};
 use super::sensors::{self, CONTACT_FORCE_THRESHOLD, Sensors, WorldPlant};
@@ -442,14 +443,6 @@ impl Env for QuadrupedEnv {
             info: Info { reward_terms: self.named_terms(), joint_pos_action_units: q_t, unstable: false },
         }
     }
-}
-
-/// Base height with the legs at `q`, feet on z = 0 (the lowest foot sphere
-/// touching), base level.
-pub(crate) fn nominal_height(model: &QuadrupedModel, q: &[f64; NUM_JOINTS]) -> f64 {
-    let feet = super::kinematics::foot_positions_in_base(model, q);
-    let lowest = feet.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
-    -lowest + model.foot_radius()
 }
 
 /// One random stream per purpose, all from the reset seed: turning on a

@@ -1,9 +1,11 @@
 //! Forward kinematics of the leg chains: placing every link (pose and
-//! velocity) from a base state and joint angles, for resets.
+//! velocity) from a base state and joint angles, for resets
+//! ([`World::set_state`] is defined here, beside the kinematics it runs);
+//! the feet in the base frame; the analytic leg IK.
 
 use rapier3d::prelude::*;
 
-use super::model::QuadrupedModel;
+use super::model::{NUM_JOINTS, QuadrupedModel};
 use super::world::{RobotState, World};
 
 /// The pose and velocity of every link for `state`, indexed by link.
@@ -44,50 +46,53 @@ pub(crate) fn link_states(world: &World, state: &RobotState) -> LinkStates {
     out
 }
 
-pub(crate) fn set_state(world: &mut World, state: &RobotState) {
-    let links = link_states(world, state);
-    let multibody = world.joints[0].multibody;
-    let bodies = world.bodies.clone();
-    let joints = world.joints.clone();
-    let pw = world.physics_mut();
-    for (i, &h) in bodies.iter().enumerate() {
-        let body = &mut pw.bodies[h];
-        body.set_position(links.pose[i], true);
-        body.set_linvel(links.linvel[i], true);
-        body.set_angvel(links.angvel[i], true);
-        body.reset_forces(true);
-        body.reset_torques(true);
-    }
-    match multibody {
-        None => {
-            for (_, joint) in pw.impulse_joints.iter_mut() {
-                joint.impulses = Default::default();
-            }
+impl World {
+    /// Places the robot in `state` (forward kinematics from the base).
+    pub fn set_state(&mut self, state: &RobotState) {
+        let links = link_states(self, state);
+        let multibody = self.joints[0].multibody;
+        let bodies = self.bodies.clone();
+        let joints = self.joints.clone();
+        let pw = self.physics_mut();
+        for (i, &h) in bodies.iter().enumerate() {
+            let body = &mut pw.bodies[h];
+            body.set_position(links.pose[i], true);
+            body.set_linvel(links.linvel[i], true);
+            body.set_angvel(links.angvel[i], true);
+            body.reset_forces(true);
+            body.reset_torques(true);
         }
-        Some(handle) => {
-            let (mb, _) = pw.multibody_joints.get_mut(handle).expect("live multibody");
-            let mut disp = vec![0.0; mb.ndofs()];
-            let root = mb.root().joint();
-            let (t, r) = (Vector::new(root.coords()[0], root.coords()[1], root.coords()[2]), root.joint_rot());
-            let target = state.base_pose;
-            disp[0..3].copy_from_slice(&(target.translation - t).to_array());
-            disp[3..6].copy_from_slice(&(target.rotation * r.inverse()).to_scaled_axis().to_array());
-            let mut vel = vec![0.0; mb.ndofs()];
-            vel[0..3].copy_from_slice(&state.base_linvel.to_array());
-            vel[3..6].copy_from_slice(&state.base_angvel.to_array());
-            for (i, j) in joints.iter().enumerate() {
-                let (_, link_id) = pw.multibody_joints.get(j.multibody.expect("all joints are multibody")).unwrap();
-                let (mb, _) = pw.multibody_joints.get_mut(handle).unwrap();
-                let link = mb.link(link_id).unwrap();
-                let a = link.assembly_id();
-                disp[a] = state.q[i] as Real - link.joint().coords()[3];
-                vel[a] = state.qdot[i] as Real;
+        match multibody {
+            None => {
+                for (_, joint) in pw.impulse_joints.iter_mut() {
+                    joint.impulses = Default::default();
+                }
             }
-            let (mb, _) = pw.multibody_joints.get_mut(handle).unwrap();
-            mb.apply_displacements(&disp);
-            mb.generalized_velocity_mut().copy_from_slice(&vel);
-            mb.forward_kinematics(&pw.bodies, false);
-            mb.update_rigid_bodies(&mut pw.bodies, true);
+            Some(handle) => {
+                let (mb, _) = pw.multibody_joints.get_mut(handle).expect("live multibody");
+                let mut disp = vec![0.0; mb.ndofs()];
+                let root = mb.root().joint();
+                let (t, r) = (Vector::new(root.coords()[0], root.coords()[1], root.coords()[2]), root.joint_rot());
+                let target = state.base_pose;
+                disp[0..3].copy_from_slice(&(target.translation - t).to_array());
+                disp[3..6].copy_from_slice(&(target.rotation * r.inverse()).to_scaled_axis().to_array());
+                let mut vel = vec![0.0; mb.ndofs()];
+                vel[0..3].copy_from_slice(&state.base_linvel.to_array());
+                vel[3..6].copy_from_slice(&state.base_angvel.to_array());
+                for (i, j) in joints.iter().enumerate() {
+                    let (_, link_id) = pw.multibody_joints.get(j.multibody.expect("all joints are multibody")).unwrap();
+                    let (mb, _) = pw.multibody_joints.get_mut(handle).unwrap();
+                    let link = mb.link(link_id).unwrap();
+                    let a = link.assembly_id();
+                    disp[a] = state.q[i] as Real - link.joint().coords()[3];
+                    vel[a] = state.qdot[i] as Real;
+                }
+                let (mb, _) = pw.multibody_joints.get_mut(handle).unwrap();
+                mb.apply_displacements(&disp);
+                mb.generalized_velocity_mut().copy_from_slice(&vel);
+                mb.forward_kinematics(&pw.bodies, false);
+                mb.update_rigid_bodies(&mut pw.bodies, true);
+            }
         }
     }
 }
@@ -105,6 +110,14 @@ pub fn foot_positions_in_base(model: &QuadrupedModel, q: &[f64; 12]) -> [[f64; 3
         *foot = [p.x as f64, p.y as f64, p.z as f64];
     }
     out
+}
+
+/// Base height with the legs at `q`, feet on z = 0 (the lowest foot sphere
+/// touching), base level.
+pub(crate) fn nominal_height(model: &QuadrupedModel, q: &[f64; NUM_JOINTS]) -> f64 {
+    let feet = foot_positions_in_base(model, q);
+    let lowest = feet.iter().map(|p| p[2]).fold(f64::INFINITY, f64::min);
+    -lowest + model.foot_radius()
 }
 
 /// The analytic inverse kinematics of one leg: HAA about x at the hip,

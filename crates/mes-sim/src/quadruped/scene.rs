@@ -6,8 +6,13 @@ use rand_chacha::ChaCha8Rng;
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::world::{ROBOT, SCENE};
 use crate::error::SimError;
+
+/// Collision groups of the robot's colliders and of the ground and scene
+/// objects: the scene collides with the robot only; `World` puts the
+/// robot's links in `ROBOT`.
+pub(crate) const ROBOT: Group = Group::GROUP_1;
+pub(crate) const SCENE: Group = Group::GROUP_2;
 
 /// The scene, from TOML: `kind = "flat"`, `"planks"` or `"slippery"`.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]

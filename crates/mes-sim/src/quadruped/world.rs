@@ -5,15 +5,9 @@
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::kinematics;
 use super::model::{NUM_JOINTS, QuadrupedModel};
-use super::scene::{Scene, SceneBuilt};
+use super::scene::{ROBOT, SCENE, Scene, SceneBuilt};
 use crate::error::SimError;
-
-/// Collision group of robot colliders.
-pub(crate) const ROBOT: Group = Group::GROUP_1;
-/// Collision group of the ground and scene objects.
-pub(crate) const SCENE: Group = Group::GROUP_2;
 
 /// How the legs' joints are simulated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -450,10 +444,5 @@ impl World {
     /// [`World::set_state`], for [`World::contacts`]).
     pub fn refresh_contacts(&mut self) {
         self.pw.detect_collisions(&(), &());
-    }
-
-    /// Places the robot in `state` (forward kinematics from the base).
-    pub fn set_state(&mut self, state: &RobotState) {
-        kinematics::set_state(self, state);
     }
 }

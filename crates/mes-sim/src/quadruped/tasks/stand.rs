@@ -9,6 +9,7 @@ use rapier3d::prelude::*;
 
 use super::reward_terms::{Targets, TaskReward};
 use crate::error::SimError;
+use crate::quadruped::kinematics::nominal_height;
 use crate::quadruped::task::{Measurement, Outcome, ResetContext, Task};
 use crate::quadruped::world::RobotState;
 
@@ -56,7 +57,7 @@ impl Task for Stand {
             ctx.nominal_q[i] + if noise > 0.0 { rng.random_range(-noise..=noise) } else { 0.0 }
         });
         // 1 cm above the ground for the perturbed legs, not the nominal ones.
-        let height = crate::quadruped::env::nominal_height(ctx.model, &q);
+        let height = nominal_height(ctx.model, &q);
         RobotState {
             base_pose: Pose::translation(0.0, 0.0, (height + 0.01) as Real),
             base_linvel: Vector::ZERO,
