@@ -33,7 +33,9 @@
 //! ```
 
 pub mod dual_arm;
+mod episode;
 mod error;
+mod physics;
 mod quadruped;
 mod recording;
 mod urdf;

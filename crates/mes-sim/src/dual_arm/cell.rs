@@ -15,6 +15,7 @@ use super::cell_config::{CellConfig, CellSupport};
 use super::model::{ARM_JOINTS, ArmModel};
 use super::scene::{insert_object, insert_support};
 use crate::error::SimError;
+use crate::physics::physics_world;
 
 /// Collision groups: arms, the fixed scene (table, wall), the object.
 const ARM: Group = Group::GROUP_1;
@@ -82,9 +83,7 @@ impl Cell {
     /// `dt` is the physics step, s (1/400).
     pub fn new(pregrasp: &ArmModel, grasp: &ArmModel, config: &CellConfig, dt: f64) -> Result<Self, SimError> {
         config.validate()?;
-        let mut pw = PhysicsWorld { gravity: Vector::new(0.0, 0.0, -9.81), ..PhysicsWorld::default() };
-        pw.integration_parameters.dt = dt as Real;
-        pw.integration_parameters.num_solver_iterations = config.substeps;
+        let mut pw = physics_world(dt, config.substeps);
         let fixed = |b: ColliderBuilder, x: f64, y: f64, z: f64, mu: f64| {
             b.translation(Vector::new(x as Real, y as Real, z as Real))
                 .friction(mu as Real)

@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use mes_env::{BoxSpace, Catalogue, Env, Info, ObsLayout, Step};
+use mes_env::{BoxSpace, Catalogue, Env, ObsLayout, Step};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -20,6 +20,7 @@ use super::model::{ARM_JOINTS, ArmModel};
 use super::randomisation::CellRanges;
 use super::rollout::ready_cell;
 use super::task::{DualArmMeasurement, DualArmReward, DualArmTargets, DualArmTask};
+use crate::episode::Episode;
 use crate::error::SimError;
 
 /// The fingers' travel when open, m.
@@ -56,14 +57,10 @@ pub struct DualArmEnv {
     rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
     m: DualArmMeasurement,
-    terms: Vec<f64>,
+    episode: Episode,
     action: Vec<f64>,
     joint_targets: Vec<f64>,
     full: Vec<f64>,
-    last_obs: Vec<f32>,
-    steps: usize,
-    max_steps: usize,
-    dead: bool,
     ik_error: f64,
 }
 
@@ -71,7 +68,7 @@ impl std::fmt::Debug for DualArmEnv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("DualArmEnv")
             .field("task", &self.config.task)
-            .field("steps", &self.steps)
+            .field("steps", &self.episode.steps)
             .finish_non_exhaustive()
     }
 }
@@ -140,14 +137,10 @@ impl DualArmEnv {
             rng: ChaCha8Rng::seed_from_u64(0),
             noise_rng: ChaCha8Rng::seed_from_u64(1),
             m: DualArmMeasurement::default(),
-            terms: vec![0.0; n_terms],
+            episode: Episode::new(max_steps, n_terms, dim),
             action: vec![0.0; config.task.action_dim()],
             joint_targets: Vec::new(),
             full: vec![0.0; dim],
-            last_obs: vec![0.0; dim],
-            steps: 0,
-            max_steps,
-            dead: false,
             ik_error: 0.0,
             layout,
             obs_space,
@@ -312,19 +305,11 @@ impl DualArmEnv {
 
     fn observation(&mut self) -> Vec<f32> {
         let obs: Vec<f32> = self.full.iter().map(|&x| x as f32).collect();
-        self.last_obs.clone_from(&obs);
-        obs
+        self.episode.observed(obs)
     }
 
     fn unstable_step(&mut self) -> Step {
-        self.dead = true;
-        self.terms.fill(0.0);
-        let info = Info { unstable: true, reward_terms: self.named_terms(), ..Info::default() };
-        Step { obs: self.last_obs.clone(), reward: 0.0, terminated: true, truncated: false, info }
-    }
-
-    fn named_terms(&self) -> Vec<(Arc<str>, f64)> {
-        self.reward.names().iter().cloned().zip(self.terms.iter().copied()).collect()
+        self.episode.unstable(self.reward.names())
     }
 
     /// The scripted controller's next action for this task, in action units
@@ -433,7 +418,7 @@ impl Env for DualArmEnv {
         // `DualArmConfig::validate` bounds the draws, so this builds; if it
         // did not, the episode ends at its first step rather than panicking.
         let built = ready_cell(pre, grasp, &cell_config);
-        self.dead = built.is_err();
+        self.episode.dead = built.is_err();
         if let Ok((cell, control)) = built {
             (self.cell, self.control) = (cell, control);
         }
@@ -442,28 +427,28 @@ impl Env for DualArmEnv {
         self.grasper = BaselineDualArm::new(pre, grasp, &cell_config, self.config.baseline);
         self.grasper.start_grasp();
         self.object_start = iso(&self.cell.object_pose()).translation.vector;
-        self.steps = 0;
-        if !self.dead && self.config.task == DualArmTask::Grasp && self.pre_tilt().is_err() {
-            self.dead = true;
+        self.episode.steps = 0;
+        if !self.episode.dead && self.config.task == DualArmTask::Grasp && self.pre_tilt().is_err() {
+            self.episode.dead = true;
         }
-        if !self.dead
+        if !self.episode.dead
             && self.config.task == DualArmTask::Grasp
             && self.config.grasp_start == GraspStart::Standoff
             && self.pre_approach().is_err()
         {
-            self.dead = true;
+            self.episode.dead = true;
         }
         self.tools = self.tool_poses();
         self.prev_tool = self.tools.map(|t| t.translation.vector);
         self.action = self.pose_in_action_units().iter().map(|&a| a as f64).collect();
-        self.terms.fill(0.0);
+        self.episode.terms.fill(0.0);
         self.measure();
         self.observation()
     }
 
     fn step(&mut self, action: &[f32]) -> Step {
         assert_eq!(action.len(), self.action.len(), "action length");
-        if self.dead || action.iter().any(|a| !a.is_finite()) {
+        if self.episode.refuses(action) {
             return self.unstable_step();
         }
         let q_t = self.pose_in_action_units();
@@ -487,20 +472,14 @@ impl Env for DualArmEnv {
         if self.drive(&[pusher, grasp]).is_err() || self.cell.exploded() {
             return self.unstable_step();
         }
-        self.steps += 1;
+        self.episode.steps += 1;
         self.measure();
         if self.full.iter().any(|x| !x.is_finite()) {
             return self.unstable_step();
         }
-        let reward = self.reward.evaluate(&self.m, &self.targets, &mut self.terms);
+        let reward = self.reward.evaluate(&self.m, &self.targets, &mut self.episode.terms);
         let terminated = self.terminated();
         let obs = self.observation();
-        Step {
-            obs,
-            reward,
-            terminated,
-            truncated: !terminated && self.steps >= self.max_steps,
-            info: Info { reward_terms: self.named_terms(), joint_pos_action_units: q_t, unstable: false },
-        }
+        self.episode.step(obs, reward, terminated, self.reward.names(), q_t)
     }
 }

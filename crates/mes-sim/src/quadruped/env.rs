@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use mes_env::{BoxSpace, Catalogue, Env, Info, ObsLayout, Step};
+use mes_env::{BoxSpace, Catalogue, Env, ObsLayout, Step};
 use mes_pd::MultiRateLoop;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -21,6 +21,7 @@ use super::randomisation::{DynamicsSample, Randomisation};
 use super::sensors::{self, CONTACT_FORCE_THRESHOLD, Sensors, WorldPlant};
 use super::task::{Measurement, ResetContext, Task};
 use super::world::World;
+use crate::episode::Episode;
 use crate::error::SimError;
 
 /// A quadruped task as an [`Env`]. Observations are the configured subset of
@@ -31,8 +32,7 @@ pub struct QuadrupedEnv {
     config: QuadrupedConfig,
     model: Arc<QuadrupedModel>,
     world: World,
-    /// The episode ended unstable: every step until the next reset is terminal.
-    dead: bool,
+    episode: Episode,
     control: MultiRateLoop,
     sensors: Sensors,
     task: Box<dyn Task>,
@@ -49,20 +49,16 @@ pub struct QuadrupedEnv {
     obs_space: BoxSpace,
     action_space: BoxSpace,
     full: Vec<f64>,
-    last_obs: Vec<f32>,
     m: Measurement,
     nominal_q: [f64; NUM_JOINTS],
     map: ActionMap,
     nominal_height: f64,
     phase_period_s: f64,
-    steps: usize,
     start_time_s: f64,
-    max_steps: usize,
     next_push_s: f64,
     /// The push (N s, world x and y) applied in the last step, if any.
     last_push: Option<[f64; 2]>,
     dynamics: DynamicsSample,
-    terms: Vec<f64>,
     /// The action after actuator faults, [-1, 1] units.
     applied: [f64; NUM_JOINTS],
 }
@@ -104,12 +100,11 @@ impl QuadrupedEnv {
         let nominal_height = nominal_height(&model, &nominal_q);
         let phase_period_s = task.phase_period_s().unwrap_or(config.observation.phase_period_s);
         let max_steps = (config.episode_s * config.control.policy_hz).round().max(1.0) as usize;
-        let terms = vec![0.0; task.term_names().len()];
+        let episode = Episode::new(max_steps, task.term_names().len(), layout.dim());
         let links = model.link_names().len();
         let configured_pushes = config.pushes.magnitude;
         Ok(Self {
             full: vec![0.0; catalogue.dim()],
-            last_obs: vec![0.0; layout.dim()],
             dynamics: DynamicsSample {
                 friction: config.physics.friction,
                 torque_limit: efforts,
@@ -120,7 +115,7 @@ impl QuadrupedEnv {
             config,
             model,
             world,
-            dead: false,
+            episode,
             control,
             sensors,
             task,
@@ -138,12 +133,9 @@ impl QuadrupedEnv {
             nominal_q,
             nominal_height,
             phase_period_s,
-            steps: 0,
             start_time_s: 0.0,
-            max_steps,
             next_push_s: f64::INFINITY,
             last_push: None,
-            terms,
             applied: [0.0; NUM_JOINTS],
         })
     }
@@ -256,7 +248,7 @@ impl QuadrupedEnv {
         let inv = pose.rotation.inverse();
         let (yaw, pitch, roll) = pose.rotation.to_euler(EulerRot::ZYX);
         let m = &mut self.m;
-        m.time_s = self.start_time_s + self.steps as f64 / self.config.control.policy_hz;
+        m.time_s = self.start_time_s + self.episode.steps as f64 / self.config.control.policy_hz;
         let angle = std::f64::consts::TAU * m.time_s / self.phase_period_s;
         m.phase = [angle.sin(), angle.cos()];
         let t = pose.translation;
@@ -304,19 +296,11 @@ impl QuadrupedEnv {
 
     fn observation(&mut self) -> Vec<f32> {
         let obs: Vec<f32> = self.columns.iter().map(|&c| self.full[c] as f32).collect();
-        self.last_obs.clone_from(&obs);
-        obs
+        self.episode.observed(obs)
     }
 
     fn unstable_step(&mut self) -> Step {
-        self.dead = true;
-        self.terms.fill(0.0);
-        let info = Info { unstable: true, reward_terms: self.named_terms(), ..Info::default() };
-        Step { obs: self.last_obs.clone(), reward: 0.0, terminated: true, truncated: false, info }
-    }
-
-    fn named_terms(&self) -> Vec<(Arc<str>, f64)> {
-        self.task.term_names().iter().cloned().zip(self.terms.iter().copied()).collect()
+        self.episode.unstable(self.task.term_names())
     }
 
     fn joint_pos_action_units(&self) -> Vec<f32> {
@@ -351,7 +335,7 @@ impl Env for QuadrupedEnv {
         let dt = 1.0 / self.config.control.pd_hz;
         self.world = World::new(&self.model, &self.config.physics, &self.config.scene, dt)
             .expect("the same config built this world before");
-        self.dead = false;
+        self.episode.dead = false;
         self.last_push = None;
         let efforts: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.model.joints()[i].effort);
         let links = self.model.link_names().len();
@@ -379,11 +363,11 @@ impl Env for QuadrupedEnv {
         self.world.refresh_contacts();
         self.sensors.reset(&self.world);
         self.control.reset(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
-        self.steps = 0;
+        self.episode.steps = 0;
         let a = self.action_for_targets(&state.q).map(|a| a.clamp(-1.0, 1.0));
         self.m.action = a;
         self.m.prev_action = a;
-        self.terms.fill(0.0);
+        self.episode.terms.fill(0.0);
         self.measure();
         self.schedule_push();
         self.observation()
@@ -405,7 +389,7 @@ impl Env for QuadrupedEnv {
 
     fn step(&mut self, action: &[f32]) -> Step {
         assert_eq!(action.len(), NUM_JOINTS, "action length");
-        if self.dead || action.iter().any(|a| !a.is_finite()) {
+        if self.episode.refuses(action) {
             return self.unstable_step();
         }
         // Eq. 5 pulls mu(s_t) towards q_t: the positions the action was chosen on.
@@ -425,7 +409,7 @@ impl Env for QuadrupedEnv {
         }
         let mut plant = WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] };
         self.control.policy_step(&mut plant, &targets).expect("finite targets of the right length");
-        self.steps += 1;
+        self.episode.steps += 1;
         if self.world.exploded() {
             return self.unstable_step();
         }
@@ -433,15 +417,9 @@ impl Env for QuadrupedEnv {
         if self.full.iter().any(|x| !x.is_finite()) {
             return self.unstable_step();
         }
-        let outcome = self.task.evaluate(&self.m, &mut self.terms);
+        let outcome = self.task.evaluate(&self.m, &mut self.episode.terms);
         let obs = self.observation();
-        Step {
-            obs,
-            reward: outcome.reward,
-            terminated: outcome.terminated,
-            truncated: !outcome.terminated && self.steps >= self.max_steps,
-            info: Info { reward_terms: self.named_terms(), joint_pos_action_units: q_t, unstable: false },
-        }
+        self.episode.step(obs, outcome.reward, outcome.terminated, self.task.term_names(), q_t)
     }
 }
 

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::model::{NUM_JOINTS, QuadrupedModel};
 use super::scene::{ROBOT, SCENE, Scene, SceneBuilt};
 use crate::error::SimError;
+use crate::physics::physics_world;
 
 /// How the legs' joints are simulated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -143,9 +144,7 @@ impl World {
         if !(dt.is_finite() && dt > 0.0 && dt <= 0.05) {
             return Err(SimError::config("dt", dt, "must be in (0, 0.05] s"));
         }
-        let mut pw = PhysicsWorld { gravity: Vector::new(0.0, 0.0, -9.81), ..PhysicsWorld::default() };
-        pw.integration_parameters.dt = dt as Real;
-        pw.integration_parameters.num_solver_iterations = physics.substeps;
+        let mut pw = physics_world(dt, physics.substeps);
         pw.integration_parameters.num_internal_pgs_iterations = physics.pgs_iterations;
 
         let mut urdf = model.urdf_robot().clone();
