@@ -10,7 +10,7 @@ use anyhow::{Result, bail};
 use mes_env::Env;
 use mes_sim::dual_arm::DualArmTask;
 
-use super::{EvaluateArgs, Ranges, SceneArg};
+use super::args::{EvaluateArgs, Ranges, SceneArg};
 use crate::play_dual_arm::DualArmRun;
 
 /// The first held-out cell: training and its evaluations draw cells from
@@ -77,7 +77,7 @@ mod tests {
     fn args(checkpoint: std::path::PathBuf, seed: u64) -> EvaluateArgs {
         EvaluateArgs {
             checkpoint,
-            suite: super::super::Suite::Grasp,
+            suite: super::super::args::Suite::Grasp,
             episodes: Some(3),
             seed,
             ranges: Ranges::Training,

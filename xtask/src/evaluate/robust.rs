@@ -1,14 +1,18 @@
 //! The robustness suite (section 5.5, Table 1): get up if fallen, then
 //! trot at the reference speed without falling again.
 
+use std::ops::ControlFlow;
+
+use anyhow::Result;
 use mes_env::Env;
 use mes_sim::{QuadrupedEnv, Reference};
 use serde::Serialize;
 
-use super::suites::{FALL_HEIGHT_M, Policy, StartPose, UPRIGHT_HOLD_S, UprightHold, is_upright, tilt_deg};
+use super::env::eval_env_in;
+use super::episode::{Policy, SuiteRun, act_until_done, median};
+use super::gait_recovery::{StartPose, UPRIGHT_HOLD_S, UprightHold, is_upright, tilt_deg};
+use super::trot::{FALL_HEIGHT_M, joint_deviation};
 
-/// Episode length, s.
-pub const ROBUST_EPISODE_S: f64 = 20.0;
 /// Upright (held for [`UPRIGHT_HOLD_S`]) must begin within this, s.
 pub const RECOVERY_DEADLINE_S: f64 = 5.0;
 /// After upright, the trot is measured from this much later, s (it starts from rest).
@@ -58,43 +62,34 @@ pub fn robust_episode(
     seed: u64,
     reference: &Reference,
 ) -> RobustEpisode {
-    let mut obs = env.reset(Some(seed));
+    let obs = env.reset(Some(seed));
     let m0 = env.measurement();
     let start = if is_upright(m0) { RobustStart::Standing } else { RobustStart::Fallen(StartPose::of(&m0.gravity)) };
     let hz = env.config().control.policy_hz;
     let mut hold = UprightHold::new((UPRIGHT_HOLD_S * hz).round() as usize);
     let v_ref = reference_speed(reference);
-    let (mut ret, mut steps, mut fell) = (0.0, 0usize, false);
+    let mut fell = false;
     let (mut v_sum, mut dev_sum, mut window) = (0.0, 0.0, 0usize);
     let limit = (env.config().episode_s * hz).round() as usize + 1;
-    for _ in 0..limit {
-        let action = policy(&*env, &obs);
-        let s = env.step(&action);
-        steps += 1;
-        ret += s.reward;
+    let (ret, steps) = act_until_done(env, policy, obs, limit, |env, s, steps| {
         let m = env.measurement();
-        let up_from = hold.update(steps, !s.info.unstable && is_upright(m));
-        if let Some(k) = up_from {
+        if let Some(k) = hold.update(steps, !s.info.unstable && is_upright(m)) {
             let fallen = s.info.unstable
                 || s.terminated
                 || m.base_pos[2] < FALL_HEIGHT_M
                 || tilt_deg(&m.gravity) > FALL_TILT_DEG;
             if fallen {
                 fell = true;
-                break;
+                return ControlFlow::Break(());
             }
             if steps as f64 >= k as f64 + TROT_SETTLE_S * hz {
                 v_sum += m.lin_vel[0];
-                let f = reference.at(m.time_s / reference.period_s());
-                dev_sum += m.q.iter().zip(&f.q).map(|(q, r)| (q - r).abs()).sum::<f64>() / m.q.len() as f64;
+                dev_sum += joint_deviation(m, reference);
                 window += 1;
             }
         }
-        if s.info.unstable || s.terminated || s.truncated {
-            break;
-        }
-        obs = s.obs;
-    }
+        ControlFlow::Continue(())
+    });
     let time_to_upright_s = hold.held_from().map(|k| k as f64 / hz);
     let forward_velocity = (window > 0).then(|| v_sum / window as f64);
     let joint_deviation_deg = (window > 0).then(|| (dev_sum / window as f64).to_degrees());
@@ -141,7 +136,7 @@ impl RobustReport {
         let fallen: Vec<&RobustEpisode> = eps.iter().filter(|e| e.start != RobustStart::Standing).collect();
         let mut times: Vec<f64> = fallen.iter().filter_map(|e| e.time_to_upright_s).collect();
         times.sort_by(f64::total_cmp);
-        let median = super::suites::median(&times);
+        let median = median(&times);
         let recovered = fallen.iter().filter(|e| e.time_to_upright_s.is_some_and(|t| t <= RECOVERY_DEADLINE_S));
         let mean_of = |xs: Vec<f64>| (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64);
         let (return_mean, return_std) = mes_sac::mean_std(&eps.iter().map(|e| e.ret).collect::<Vec<_>>());
@@ -162,4 +157,15 @@ impl RobustReport {
             steps: eps.iter().map(|e| e.steps).sum(),
         }
     }
+}
+
+/// The robust suite on `run`'s seeds.
+pub(super) fn report(run: &SuiteRun<'_>) -> Result<RobustReport> {
+    let eps = run.episodes(|env, policy, seed, reference| {
+        robust_episode(env, policy, seed, reference.expect("the robust suite has a reference"))
+    })?;
+    let (probe, reference) = eval_env_in(run.spec, run.suite, run.conditions, run.suite.episode_s())?;
+    drop(probe);
+    let v_ref = reference_speed(&reference.expect("the robust suite has a reference"));
+    Ok(RobustReport::from_episodes(&eps, v_ref))
 }

@@ -1,5 +1,9 @@
-use mes_sim::{BaselineTrot, TrotConfig};
+use mes_pipeline::{RunConfig, workspace_root};
+use mes_sac::PolicyNet;
+use mes_sim::{BaselineTrot, QuadrupedEnv, TrotConfig};
 
+use super::robust::*;
+use super::trot::*;
 use super::*;
 
 fn config(name: &str) -> RunConfig {

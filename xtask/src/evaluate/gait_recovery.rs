@@ -1,126 +1,23 @@
-//! The episodes of `cargo xtask evaluate` and their metrics, independent of
-//! checkpoints: a policy is any closure from the env (its true state) and
-//! its last observation to an action in the env's units (`[-1, 1]^12`).
+//! The gait-recovery suite: from the task's fallen starts (prone, supine,
+//! a side), upright for a second within a 5 s episode; the time it took,
+//! by start pose.
 
+use std::ops::ControlFlow;
+
+use anyhow::Result;
 use mes_env::Env;
 use mes_sac::mean_std;
-use mes_sim::{Measurement, QuadrupedEnv, Reference};
+use mes_sim::{Measurement, QuadrupedEnv};
 use serde::Serialize;
 
-/// A policy: the action for the env's state and the observation it emitted.
-pub type Policy<'a> = dyn FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32> + 'a;
+use super::episode::{Policy, SuiteRun, act_until_done, median, step_limit};
 
-/// Trot: the base below this is a fall, m.
-pub const FALL_HEIGHT_M: f64 = 0.25;
-/// Gait recovery: upright is a tilt of at most this, deg ...
+/// Upright is a tilt of at most this, deg ...
 pub const UPRIGHT_TILT_DEG: f64 = 20.0;
 /// ... with the base at least this high, m ...
 pub const UPRIGHT_HEIGHT_M: f64 = 0.35;
 /// ... held for this long, s.
 pub const UPRIGHT_HOLD_S: f64 = 1.0;
-
-/// The most policy steps an episode of `env` takes (it truncates at its
-/// `episode_s`; this bounds the loop should a task never end one).
-fn step_limit(env: &QuadrupedEnv) -> usize {
-    let c = env.config();
-    (c.episode_s * c.control.policy_hz).round().max(1.0) as usize + 1
-}
-
-/// One trot episode.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TrotEpisode {
-    /// Terminated before the time limit, unstable, or the base below
-    /// [`FALL_HEIGHT_M`].
-    pub fell: bool,
-    /// Base displacement along world x over the time simulated, m/s.
-    pub forward_velocity: f64,
-    /// Mean over steps and joints of `|q - q_ref(phase)|`, deg.
-    pub joint_deviation_deg: f64,
-    pub ret: f64,
-    pub steps: usize,
-}
-
-/// Resets `env` with `seed` (the trot task's reference start) and runs
-/// `policy` until the time limit or a fall; `reference` is the trot task's.
-pub fn trot_episode(env: &mut QuadrupedEnv, policy: &mut Policy<'_>, seed: u64, reference: &Reference) -> TrotEpisode {
-    let mut obs = env.reset(Some(seed));
-    let (x0, t0) = (env.measurement().base_pos[0], env.measurement().time_s);
-    let (mut ret, mut steps, mut fell, mut deviation) = (0.0, 0, false, 0.0);
-    for _ in 0..step_limit(env) {
-        let action = policy(&*env, &obs);
-        let s = env.step(&action);
-        steps += 1;
-        ret += s.reward;
-        if s.info.unstable {
-            // The measurement is the last finite one; this step adds nothing.
-            fell = true;
-            break;
-        }
-        let m = env.measurement();
-        let f = reference.at(m.time_s / reference.period_s());
-        deviation += m.q.iter().zip(&f.q).map(|(q, r)| (q - r).abs()).sum::<f64>() / m.q.len() as f64;
-        fell = s.terminated || m.base_pos[2] < FALL_HEIGHT_M;
-        if fell || s.truncated {
-            break;
-        }
-        obs = s.obs;
-    }
-    let m = env.measurement();
-    let duration = m.time_s - t0;
-    TrotEpisode {
-        fell,
-        forward_velocity: if duration > 0.0 { (m.base_pos[0] - x0) / duration } else { 0.0 },
-        joint_deviation_deg: (deviation / steps.max(1) as f64).to_degrees(),
-        ret,
-        steps,
-    }
-}
-
-/// The trot suite's metrics over episodes.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct TrotReport {
-    /// Fraction of episodes without a fall.
-    pub success_rate: f64,
-    pub fall_rate: f64,
-    /// Mean over episodes of [`TrotEpisode::forward_velocity`], m/s.
-    pub forward_velocity_mean: f64,
-    /// Mean over episodes of [`TrotEpisode::joint_deviation_deg`].
-    pub joint_deviation_deg: f64,
-    pub return_mean: f64,
-    pub return_std: f64,
-    /// Policy steps over all episodes.
-    pub steps: usize,
-}
-
-impl TrotReport {
-    pub fn from_episodes(eps: &[TrotEpisode]) -> Self {
-        let n = eps.len().max(1) as f64;
-        let fall_rate = eps.iter().filter(|e| e.fell).count() as f64 / n;
-        let (return_mean, return_std) = mean_std(&eps.iter().map(|e| e.ret).collect::<Vec<_>>());
-        Self {
-            success_rate: 1.0 - fall_rate,
-            fall_rate,
-            forward_velocity_mean: eps.iter().map(|e| e.forward_velocity).sum::<f64>() / n,
-            joint_deviation_deg: eps.iter().map(|e| e.joint_deviation_deg).sum::<f64>() / n,
-            return_mean,
-            return_std,
-            steps: eps.iter().map(|e| e.steps).sum(),
-        }
-    }
-}
-
-/// One trot episode per seed, in order (the command runs [`trot_episode`]
-/// on its threads itself).
-#[cfg_attr(not(test), allow(dead_code))]
-pub fn evaluate_trot(
-    env: &mut QuadrupedEnv,
-    policy: &mut Policy<'_>,
-    seeds: &[u64],
-    reference: &Reference,
-) -> TrotReport {
-    let eps: Vec<TrotEpisode> = seeds.iter().map(|&s| trot_episode(env, policy, s, reference)).collect();
-    TrotReport::from_episodes(&eps)
-}
 
 /// Base tilt from the body-frame gravity vector: the angle to `(0, 0, -1)`, deg.
 pub fn tilt_deg(gravity: &[f64; 3]) -> f64 {
@@ -207,25 +104,17 @@ pub struct RecoveryEpisode {
 /// Resets `env` with `seed` (the gait-recovery task's fallen start) and
 /// runs `policy` for the whole episode (the return covers all of it).
 pub fn recovery_episode(env: &mut QuadrupedEnv, policy: &mut Policy<'_>, seed: u64) -> RecoveryEpisode {
-    let mut obs = env.reset(Some(seed));
+    let obs = env.reset(Some(seed));
     let start = StartPose::of(&env.measurement().gravity);
     let hz = env.config().control.policy_hz;
     let mut hold = UprightHold::new((UPRIGHT_HOLD_S * hz).round() as usize);
-    let (mut ret, mut steps) = (0.0, 0);
-    for _ in 0..step_limit(env) {
-        let action = policy(&*env, &obs);
-        let s = env.step(&action);
-        steps += 1;
-        ret += s.reward;
-        if s.info.unstable {
-            break;
+    let limit = step_limit(env);
+    let (ret, steps) = act_until_done(env, policy, obs, limit, |env, s, step| {
+        if !s.info.unstable {
+            hold.update(step, is_upright(env.measurement()));
         }
-        hold.update(steps, is_upright(env.measurement()));
-        if s.terminated || s.truncated {
-            break;
-        }
-        obs = s.obs;
-    }
+        ControlFlow::Continue(())
+    });
     RecoveryEpisode { start, time_to_upright_s: hold.held_from().map(|k| k as f64 / hz), ret, steps }
 }
 
@@ -284,11 +173,8 @@ pub fn evaluate_gait_recovery(env: &mut QuadrupedEnv, policy: &mut Policy<'_>, s
     RecoveryReport::from_episodes(&eps)
 }
 
-/// The median of sorted `xs`; `None` when empty.
-pub fn median(xs: &[f64]) -> Option<f64> {
-    match xs.len() {
-        0 => None,
-        n if n % 2 == 1 => Some(xs[n / 2]),
-        n => Some(0.5 * (xs[n / 2 - 1] + xs[n / 2])),
-    }
+/// The gait-recovery suite on `run`'s seeds.
+pub(super) fn report(run: &SuiteRun<'_>) -> Result<RecoveryReport> {
+    let eps = run.episodes(|env, policy, seed, _| recovery_episode(env, policy, seed))?;
+    Ok(RecoveryReport::from_episodes(&eps))
 }
