@@ -30,7 +30,6 @@ mod env;
 mod episode;
 mod gait_recovery;
 mod grasp;
-mod policy;
 mod robust;
 #[cfg(test)]
 mod tests;
@@ -45,8 +44,8 @@ pub use env::*;
 pub use episode::held_out_seed;
 use episode::{Output, SuiteRun};
 pub use gait_recovery::*;
-use policy::actor_dims;
-pub use policy::{load_policy, mean_action};
+
+use crate::policy::{actor_dims, load_policy};
 
 /// The JSON line of `cargo xtask evaluate`.
 pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {

@@ -94,9 +94,9 @@ fn training_resumes_from_a_shipped_expert_refilling_its_buffer_first() {
 #[test]
 fn an_actor_of_another_shape_is_an_error_naming_the_checkpoint() {
     let (actor, dir) = mes_sac::load_actor(&expert("trot")).unwrap();
-    crate::play::check_actor_fits(&actor, 48, 12, &dir).unwrap();
+    crate::policy::check_actor_fits(&actor, 48, 12, &dir).unwrap();
     // The gait-recovery env observes 46 values.
-    let err = crate::play::check_actor_fits(&actor, 46, 12, &dir).unwrap_err().to_string();
+    let err = crate::policy::check_actor_fits(&actor, 46, 12, &dir).unwrap_err().to_string();
     assert!(err.contains("assets/experts/trot") && err.contains("48") && err.contains("46"), "{err}");
 }
 
@@ -206,8 +206,8 @@ fn the_shipped_mes_policy_runs_the_robust_suite() {
 fn an_actor_unlike_its_own_config_is_refused() {
     let (actor, dir) = mes_sac::load_actor(&expert("trot")).unwrap();
     let mut config = RunConfig::load(&dir.join("config.toml")).unwrap();
-    crate::play::check_actor_matches_config(&actor, &config, &dir).unwrap();
+    crate::policy::check_actor_matches_config(&actor, &config, &dir).unwrap();
     config.sac.hidden = vec![32, 32];
-    let err = crate::play::check_actor_matches_config(&actor, &config, &dir).unwrap_err().to_string();
+    let err = crate::policy::check_actor_matches_config(&actor, &config, &dir).unwrap_err().to_string();
     assert!(err.contains("[256, 256]") && err.contains("[32, 32]") && err.contains("trot"), "{err}");
 }

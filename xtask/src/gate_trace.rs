@@ -12,7 +12,8 @@ use mes_nn::GateWorkspace;
 use mes_sac::{PolicyNet, PolicyWorkspace, forward_one, scale_action};
 use plotters::prelude::*;
 
-use crate::evaluate::{Conditions, Ranges, StartPose, Suite, eval_env_in, held_out_seed, load_policy, tilt_deg};
+use crate::evaluate::{Conditions, Ranges, StartPose, Suite, eval_env_in, held_out_seed, tilt_deg};
+use crate::policy::load_policy;
 
 #[derive(clap::Args)]
 pub struct GateTraceArgs {

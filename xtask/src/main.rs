@@ -9,6 +9,7 @@ mod pipeline;
 mod play;
 mod play_dual_arm;
 mod plot;
+mod policy;
 mod replay;
 mod report;
 mod select_states;

@@ -13,6 +13,7 @@ use plotters::prelude::*;
 
 use mes_pipeline::{RunConfig, workspace_root};
 
+use crate::policy::{check_actor_fits, load_policy};
 use crate::replay::RolloutRecorder;
 
 #[derive(clap::Args)]
@@ -131,7 +132,7 @@ pub fn run(args: &PlayArgs) -> Result<()> {
             (controller.clone(), summary, trace, if record { Some(rec.finish()?) } else { None })
         }
         (None, Some(ck)) => {
-            let (actor, config, dir) = crate::evaluate::load_policy(ck)?;
+            let (actor, config, dir) = load_policy(ck)?;
             if config.env.name != "quadruped" || config.env.random_inputs > 0 || config.env.select.is_some() {
                 bail!("{}: play needs a run on the quadruped env without random inputs or env.select", dir.display());
             }
@@ -336,39 +337,5 @@ pub fn record(args: &RecordArgs) -> Result<()> {
             "seed": args.seed,
         })
     );
-    Ok(())
-}
-
-/// A plain MLP actor whose hidden sizes are not its own run config's
-/// `sac.hidden` (a file copied in from another run) is an error naming the
-/// checkpoint; MES actors take their experts' sizes, not the config's.
-pub fn check_actor_matches_config(actor: &mes_sac::PolicyNet, config: &RunConfig, dir: &Path) -> Result<()> {
-    if let mes_sac::PolicyNet::Mlp(net) = actor {
-        let sizes = &net.config().sizes;
-        let hidden = &sizes[1..sizes.len() - 1];
-        if hidden != config.sac.hidden.as_slice() {
-            bail!(
-                "{}: the actor's hidden sizes are {hidden:?}, its config.toml says `sac.hidden` = {:?}: the files come from different runs",
-                dir.display(),
-                config.sac.hidden
-            );
-        }
-    }
-    Ok(())
-}
-
-/// An actor of another run's shape is an error naming the checkpoint, not a
-/// panic inside mes-nn.
-pub fn check_actor_fits(actor: &mes_sac::PolicyNet, obs_dim: usize, act_dim: usize, dir: &Path) -> Result<()> {
-    use mes_nn::Network;
-    if actor.input_dim() != obs_dim || actor.output_dim() != 2 * act_dim {
-        bail!(
-            "{}: the actor reads {} values and writes {}, the env observes {obs_dim} and acts with {act_dim} (needs {} outputs)",
-            dir.display(),
-            actor.input_dim(),
-            actor.output_dim(),
-            2 * act_dim
-        );
-    }
     Ok(())
 }

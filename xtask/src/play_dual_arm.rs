@@ -131,7 +131,7 @@ impl DualArmRun {
     /// The checkpoint's policy and its run's env, episodes at least
     /// `episode_s` long where given.
     pub fn load(ck: &Path, episode_s: Option<f64>) -> Result<(Self, mes_sim::dual_arm::DualArmEnv)> {
-        let (actor, config, dir) = crate::evaluate::load_policy(ck)?;
+        let (actor, config, dir) = crate::policy::load_policy(ck)?;
         if config.env.name != "dual_arm" || config.env.random_inputs > 0 {
             bail!(
                 "{}: `env.name` = {:?}: this plays runs on the dual_arm env without random inputs",
@@ -148,13 +148,13 @@ impl DualArmRun {
             Some(vars) => mes_env::Catalogue::layout(&env).columns(vars)?,
             None => (0..env.observation_space().dim()).collect(),
         };
-        crate::play::check_actor_fits(&actor, columns.len(), env.action_space().dim(), &dir)?;
+        crate::policy::check_actor_fits(&actor, columns.len(), env.action_space().dim(), &dir)?;
         Ok((Self { actor, columns, dir }, env))
     }
 
     /// Its deterministic action on the env's full observation.
     pub fn policy(&self, env: &mes_sim::dual_arm::DualArmEnv) -> impl FnMut(&[f32]) -> Vec<f32> + use<'_> {
-        crate::evaluate::mean_action(&self.actor, env.action_space(), Some(self.columns.clone()))
+        crate::policy::mean_action(&self.actor, env.action_space(), Some(self.columns.clone()))
     }
 }
 

@@ -134,8 +134,8 @@ pub fn eval(args: &EvalArgs) -> Result<()> {
     let (actor, ck) = load_actor(&args.checkpoint)?;
     let config = RunConfig::load(&ck.join("config.toml"))?;
     let mut env = config.make_env()?;
-    crate::play::check_actor_fits(&actor, env.observation_space().dim(), env.action_space().dim(), &ck)?;
-    crate::play::check_actor_matches_config(&actor, &config, &ck)?;
+    crate::policy::check_actor_fits(&actor, env.observation_space().dim(), env.action_space().dim(), &ck)?;
+    crate::policy::check_actor_matches_config(&actor, &config, &ck)?;
     let seeds: Vec<u64> = (0..args.episodes as u64).map(|i| args.seed + i).collect();
     let returns = evaluate_policy(&actor, env.as_mut(), &seeds, 100_000);
     let (mean, std) = mean_std(&returns);

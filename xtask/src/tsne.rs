@@ -21,7 +21,8 @@ use mes_sac::{PolicyNet, PolicyWorkspace, forward_one, scale_action};
 use plotters::prelude::*;
 use rand::RngExt;
 
-use crate::evaluate::{Conditions, Ranges, Suite, eval_env_in, held_out_seed, load_policy};
+use crate::evaluate::{Conditions, Ranges, Suite, eval_env_in, held_out_seed};
+use crate::policy::load_policy;
 
 #[derive(clap::Args)]
 pub struct TsneArgs {

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use super::args::Suite;
 use super::env::{Conditions, eval_env_in};
-use super::policy::network_policy;
+use crate::policy::mean_action;
 
 /// A policy: the action for the env's state and the observation it emitted.
 pub type Policy<'a> = dyn FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32> + 'a;
@@ -56,6 +56,16 @@ pub fn act_until_done(
         obs = s.obs;
     }
     (ret, steps)
+}
+
+/// [`mean_action`] in the quadruped's episode loops.
+fn network_policy<'a>(
+    actor: &'a PolicyNet,
+    env: &QuadrupedEnv,
+    columns: Option<Vec<usize>>,
+) -> impl FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32> + use<'a> {
+    let mut act = mean_action(actor, env.action_space(), columns);
+    move |_, obs| act(obs)
 }
 
 /// A quadruped suite's episodes: the checkpoint's actor and the columns it

@@ -1,13 +1,12 @@
-//! The checkpoint's policy: its actor and run config from a run,
-//! checkpoint or shipped-expert directory, acting deterministically.
+//! A trained policy as the commands load it: its actor and run config from
+//! a run, checkpoint or shipped-expert directory, checked against each
+//! other and against the env, acting deterministically.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use mes_env::Env;
 use mes_pipeline::RunConfig;
 use mes_sac::{PolicyNet, PolicyWorkspace, forward_one, load_actor, resolve_checkpoint, scale_action};
-use mes_sim::QuadrupedEnv;
 
 /// The actor and run config of a run, checkpoint or shipped-expert
 /// directory, and the directory they came from.
@@ -31,7 +30,7 @@ pub fn load_policy(dir: &Path) -> Result<(PolicyNet, RunConfig, PathBuf)> {
         }
     };
     let config = RunConfig::load(&ck.join("config.toml"))?;
-    crate::play::check_actor_matches_config(&actor, &config, &ck)?;
+    check_actor_matches_config(&actor, &config, &ck)?;
     Ok((actor, config, ck))
 }
 
@@ -65,21 +64,45 @@ pub fn mean_action<'a>(
     }
 }
 
-/// [`mean_action`] in the quadruped's episode loops.
-pub(super) fn network_policy<'a>(
-    actor: &'a PolicyNet,
-    env: &QuadrupedEnv,
-    columns: Option<Vec<usize>>,
-) -> impl FnMut(&QuadrupedEnv, &[f32]) -> Vec<f32> + use<'a> {
-    let mut act = mean_action(actor, env.action_space(), columns);
-    move |_, obs| act(obs)
-}
-
 /// The actor's input and output widths where its kind tells them.
-pub(super) fn actor_dims(actor: &PolicyNet) -> Option<(usize, usize)> {
+pub fn actor_dims(actor: &PolicyNet) -> Option<(usize, usize)> {
     match actor {
         PolicyNet::Mlp(n) => Some((n.config().sizes[0], *n.config().sizes.last()?)),
         PolicyNet::Mela(n) => Some((n.config().obs_dim, *n.config().expert.sizes.last()?)),
         PolicyNet::Moe(_) => None,
     }
+}
+
+/// A plain MLP actor whose hidden sizes are not its own run config's
+/// `sac.hidden` (a file copied in from another run) is an error naming the
+/// checkpoint; MES actors take their experts' sizes, not the config's.
+pub fn check_actor_matches_config(actor: &PolicyNet, config: &RunConfig, dir: &Path) -> Result<()> {
+    if let PolicyNet::Mlp(net) = actor {
+        let sizes = &net.config().sizes;
+        let hidden = &sizes[1..sizes.len() - 1];
+        if hidden != config.sac.hidden.as_slice() {
+            bail!(
+                "{}: the actor's hidden sizes are {hidden:?}, its config.toml says `sac.hidden` = {:?}: the files come from different runs",
+                dir.display(),
+                config.sac.hidden
+            );
+        }
+    }
+    Ok(())
+}
+
+/// An actor of another run's shape is an error naming the checkpoint, not a
+/// panic inside mes-nn.
+pub fn check_actor_fits(actor: &PolicyNet, obs_dim: usize, act_dim: usize, dir: &Path) -> Result<()> {
+    use mes_nn::Network;
+    if actor.input_dim() != obs_dim || actor.output_dim() != 2 * act_dim {
+        bail!(
+            "{}: the actor reads {} values and writes {}, the env observes {obs_dim} and acts with {act_dim} (needs {} outputs)",
+            dir.display(),
+            actor.input_dim(),
+            actor.output_dim(),
+            2 * act_dim
+        );
+    }
+    Ok(())
 }
