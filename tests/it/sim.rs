@@ -5,14 +5,12 @@ use std::path::PathBuf;
 
 use mes_env::{Env, VecEnv};
 use mes_sim::tasks::Stand;
-use mes_sim::{QuadrupedConfig, QuadrupedEnv, RandomisationConfig};
+use mes_sim::{QuadrupedConfig, QuadrupedEnv};
 
 fn env() -> QuadrupedEnv {
     let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../configs/rewards/stand.toml");
-    let config = QuadrupedConfig {
-        randomisation: RandomisationConfig { preset: "training".into(), ..RandomisationConfig::default() },
-        ..QuadrupedConfig::default()
-    };
+    let mut config = QuadrupedConfig::default();
+    config.randomisation.preset = "training".into();
     QuadrupedEnv::new(config, Box::new(Stand::new(&reward, 0.1).unwrap())).unwrap()
 }
 

@@ -16,8 +16,10 @@ fn random_inputs_are_not_required_after_a_short_training() {
     // was set in f32 (in bf16 one random input, relevant in 11 % of the
     // states, is kept).
     let precision = mes_nn::Precision::F32;
-    let sac = SacConfig { hidden: vec![64, 64], batch_size: 128, precision, ..SacConfig::default() };
-    let train = TrainConfig { seed: 1, epochs: 3, eval_every: 0, progress: false, ..TrainConfig::default() };
+    let mut sac = SacConfig::default();
+    (sac.hidden, sac.batch_size, sac.precision) = (vec![64, 64], 128, precision);
+    let mut train = TrainConfig::default();
+    (train.seed, train.epochs, train.eval_every, train.progress) = (1, 3, 0, false);
     let out = std::env::temp_dir().join(format!("mes-it-statesel-{}", std::process::id()));
     let mut trainer = Trainer::new(sac, train, Box::new(env()), Box::new(env()), &out, String::new()).unwrap();
     trainer.run().unwrap();

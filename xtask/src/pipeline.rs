@@ -56,7 +56,8 @@ pub fn run(args: &PipelineArgs) -> Result<()> {
             }
         }
     }
-    let options = Options { profile: args.profile.clone(), seed: args.seed, reuse, tweak: None };
+    let mut options = Options::default();
+    (options.profile, options.seed, options.reuse) = (args.profile.clone(), args.seed, reuse);
     let summary = Pipeline::from_config(config, &out, options)?.run()?;
     // `Pipeline::run` keeps the JSON as OUT/pipeline.json.
     crate::report::finish(args.output, &summary, &table(&summary, &out), None)

@@ -78,14 +78,12 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
             }
             c.env
         }
-        None => mes_pipeline::EnvSpec {
-            name: "quadruped".into(),
-            random_inputs: 0,
-            select: None,
-            sim: Some(QuadrupedConfig::default()),
-            task: Some(TaskConfig::Stand { reward: "configs/rewards/stand.toml".into(), joint_noise: 0.0 }),
-            dual_arm: None,
-        },
+        None => {
+            let mut spec = mes_pipeline::EnvSpec::new("quadruped");
+            spec.sim = Some(QuadrupedConfig::default());
+            spec.task = Some(TaskConfig::Stand { reward: "configs/rewards/stand.toml".into(), joint_noise: 0.0 });
+            spec
+        }
     };
     let mut sim = spec.sim_config();
     sim.episode_s = sim.episode_s.max(seconds + 1.0);

@@ -115,7 +115,8 @@ pub fn run(args: &SelectArgs) -> Result<()> {
         file.statesel.max_iterations = m;
     }
     file.statesel.validate().map_err(|e| anyhow!("{}: {e}", args.config.display()))?;
-    let mut base = RunConfig { env: file.env, sac: file.sac, train: file.train, warm_start: file.warm_start };
+    let mut base = RunConfig::new(file.env);
+    (base.sac, base.train, base.warm_start) = (file.sac, file.train, file.warm_start);
     if let Some(s) = args.seed {
         base.train.seed = s;
     }

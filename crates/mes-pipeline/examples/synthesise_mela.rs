@@ -63,7 +63,8 @@ fn main() -> mes_pipeline::Result<()> {
     // Label states: which expert should act? A switch runs the gait-recovery
     // expert while the robot is fallen and the trot expert otherwise.
     let (states, labels) = switch_states(&mut env, &alone, 12);
-    let fit = GateFitConfig { epochs: 30, ..GateFitConfig::default() };
+    let mut fit = GateFitConfig::default();
+    fit.epochs = 30;
     let (cross_entropy, accuracy) = fit_gate(&mut mela, &states, &labels, &fit, &mut seeded_rng(1))?;
     println!("gate fitted on {} states: cross entropy {cross_entropy:.3}, accuracy {accuracy:.3}", labels.len());
     score(&mela, &mut env, "MELA, fitted gate");

@@ -87,19 +87,22 @@ fn optimal_return(seed: u64, episodes: u64) -> f64 {
 
 fn main() -> Result<(), mes_sac::SacError> {
     // Small networks and a learning rate above SB3's: a 2-D task needs no more.
-    let sac =
-        SacConfig { hidden: vec![64, 64], lr: 1e-3, batch_size: 128, learning_starts: 500, ..SacConfig::default() };
+    // (Both configs are `#[non_exhaustive]`: start from the defaults and set
+    // fields, so that a field added later leaves this code compiling.)
+    let mut sac = SacConfig::default();
+    sac.hidden = vec![64, 64];
+    sac.lr = 1e-3;
+    sac.batch_size = 128;
+    sac.learning_starts = 500;
     // One thread (results are the same with two); no checkpoints until the end.
-    let train = TrainConfig {
-        epochs: 6,
-        steps_per_epoch: 1000,
-        eval_episodes: 20,
-        checkpoint_every: 0,
-        checkpoint_replay: false,
-        progress: false,
-        threads: 1,
-        ..TrainConfig::default()
-    };
+    let mut train = TrainConfig::default();
+    train.epochs = 6;
+    train.steps_per_epoch = 1000;
+    train.eval_episodes = 20;
+    train.checkpoint_every = 0;
+    train.checkpoint_replay = false;
+    train.progress = false;
+    train.threads = 1;
     let out = std::env::temp_dir().join("mes-example-train-own-env");
     let _ = std::fs::remove_dir_all(&out);
     // Training and evaluation each get their own env instance.

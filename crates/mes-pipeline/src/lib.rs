@@ -15,7 +15,7 @@
 //! use mes_pipeline::{Options, Pipeline, PipelineConfig, workspace_root};
 //!
 //! let config = PipelineConfig::load(&workspace_root().join("configs/pipeline/robust_mela.toml"))?;
-//! let options = Options { profile: "quick".into(), seed: None, reuse: Vec::new(), tweak: None };
+//! let options = Options::default(); // the quick profile
 //! let pipeline = Pipeline::from_config(config, Path::new("runs/mes"), options)?;
 //! let experts = pipeline.run_stage1()?;
 //! let stage2 = pipeline.run_stage2(&experts)?;

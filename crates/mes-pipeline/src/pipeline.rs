@@ -169,12 +169,20 @@ impl PipelineConfig {
 pub type Tweak = Box<dyn Fn(&mut RunConfig)>;
 
 /// How one pipeline run is made.
+#[non_exhaustive]
 pub struct Options {
     pub profile: String,
     pub seed: Option<u64>,
     pub reuse: Vec<(String, PathBuf)>,
     /// Applied to every stage's run config last (tests shrink the networks).
     pub tweak: Option<Tweak>,
+}
+
+impl Default for Options {
+    /// The `quick` profile, the files' own seeds, every stage trained.
+    fn default() -> Self {
+        Self { profile: "quick".into(), seed: None, reuse: Vec::new(), tweak: None }
+    }
 }
 
 impl std::fmt::Debug for Options {

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 /// The environment of a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct EnvSpec {
     /// A registered env: `pendulum` (gymnasium's Pendulum-v1, 200 steps),
     /// `quadruped` (mes-sim, with `[env.sim]` and `[env.task]`) or
@@ -48,6 +49,12 @@ pub fn workspace_root() -> PathBuf {
 }
 
 impl EnvSpec {
+    /// The registered env `name` with no random inputs, every variable
+    /// observed and no env-specific section: set the fields that apply.
+    pub fn new(name: impl Into<String>) -> Self {
+        Self { name: name.into(), random_inputs: 0, select: None, sim: None, task: None, dual_arm: None }
+    }
+
     /// The simulator config with its URDF path resolved against the workspace root.
     pub fn sim_config(&self) -> QuadrupedConfig {
         let mut sim = self.sim.clone().unwrap_or_default();
@@ -90,6 +97,7 @@ impl<E: Env + Catalogue> LayoutEnv for E {}
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct RunConfig {
     pub env: EnvSpec,
     #[serde(default)]
@@ -104,6 +112,11 @@ pub struct RunConfig {
 pub const ENVS: [&str; 3] = ["pendulum", "quadruped", "dual_arm"];
 
 impl RunConfig {
+    /// A run on `env` with the default `[sac]` and `[train]` and no warm start.
+    pub fn new(env: EnvSpec) -> Self {
+        Self { env, sac: SacConfig::default(), train: TrainConfig::default(), warm_start: None }
+    }
+
     /// Reads and validates a run config.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;

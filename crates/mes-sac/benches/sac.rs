@@ -28,7 +28,8 @@ fn sac_update(c: &mut Criterion) {
         for threads in [1, 2] {
             for precision in [Precision::F32, Precision::Bf16] {
                 set_threads(threads);
-                let config = SacConfig { variant, precision, ..SacConfig::default() };
+                let mut config = SacConfig::default();
+                (config.variant, config.precision) = (variant, precision);
                 let mut rng = seeded_rng(0);
                 let mut sac = Sac::new(config, 48, 12, &mut rng).unwrap();
                 let suffix = if precision == Precision::Bf16 { "_bf16" } else { "" };

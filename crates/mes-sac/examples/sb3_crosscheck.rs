@@ -86,27 +86,26 @@ fn parse_args() -> Result<Args, Error> {
 /// Every setting that stable-baselines3's SAC has, at its value there
 /// (`SAC("MlpPolicy", ...)` defaults), and what SB3 lacks switched off.
 fn config(args: &Args) -> SacConfig {
-    SacConfig {
-        variant: args.variant,
-        gamma: 0.99,
-        tau: 0.005,
-        batch_size: args.batch,
-        lr: 3e-4,
-        hidden: args.hidden.clone(),
-        actor: mes_sac::ActorKind::Mlp,
-        init_alpha: 1.0,
-        target_entropy: None,
-        smoothness: 0.0,
-        log_std_min: -20.0,
-        log_std_max: 2.0,
-        max_grad_norm: None,
-        critic_warmup_updates: 0,
-        actor_lr: None,
-        bc_weight: 0.0,
-        freeze_experts: false,
-        expert_anchor: 0.0,
-        ..SacConfig::default()
-    }
+    let mut c = SacConfig::default();
+    c.variant = args.variant;
+    c.gamma = 0.99;
+    c.tau = 0.005;
+    c.batch_size = args.batch;
+    c.lr = 3e-4;
+    c.hidden = args.hidden.clone();
+    c.actor = mes_sac::ActorKind::Mlp;
+    c.init_alpha = 1.0;
+    c.target_entropy = None;
+    c.smoothness = 0.0;
+    c.log_std_min = -20.0;
+    c.log_std_max = 2.0;
+    c.max_grad_norm = None;
+    c.critic_warmup_updates = 0;
+    c.actor_lr = None;
+    c.bc_weight = 0.0;
+    c.freeze_experts = false;
+    c.expert_anchor = 0.0;
+    c
 }
 
 /// A replay buffer of 5000 transitions of the chosen data.

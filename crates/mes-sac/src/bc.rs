@@ -15,6 +15,7 @@ use crate::{Sac, SacError};
 /// Settings of [`Sac::behaviour_clone`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct CloneConfig {
     /// Passes over the demonstrations. Typical 20-50.
     pub epochs: usize,

@@ -47,6 +47,7 @@ fn eq17_blend() -> MoeBlend {
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct SacConfig {
     pub variant: Variant,
     /// Discount factor, in [0, 1). Typical 0.99.
@@ -227,6 +228,7 @@ impl SacConfig {
 /// The training loop's settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct TrainConfig {
     pub seed: u64,
     pub epochs: usize,

@@ -25,6 +25,7 @@ use crate::{PolicyNet, RewardHook, SacError};
 /// Settings of the diversity term (`[stage2.diversity]` of a pipeline).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct DiscriminatorConfig {
     /// Weight `w` of the reward term; the step rewards are at most 1, so
     /// typical 0.01-0.1.

@@ -16,6 +16,7 @@ use crate::{PolicyNet, SacError};
 /// Settings of [`fit_gate`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct GateFitConfig {
     /// Passes over the labelled states. Typical 10-50.
     pub epochs: usize,

@@ -22,7 +22,9 @@
 //! use mes_nn::seeded_rng;
 //! use mes_sac::{ReplayBuffer, Sac, SacConfig};
 //!
-//! let config = SacConfig { hidden: vec![16, 16], batch_size: 32, ..SacConfig::default() };
+//! let mut config = SacConfig::default();
+//! config.hidden = vec![16, 16];
+//! config.batch_size = 32;
 //! let mut rng = seeded_rng(0);
 //! let mut sac = Sac::new(config, 2, 1, &mut rng)?;
 //! let mut replay = ReplayBuffer::new(256, 2, 1, 0);

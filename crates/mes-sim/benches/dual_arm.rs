@@ -39,12 +39,10 @@ fn action(k: u64) -> [f32; 14] {
 
 fn dual_arm_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("dual_arm_step");
-    let config = DualArmConfig {
-        episode_s: 100.0,
-        randomisation_scale: 0.0,
-        noise: SensorNoise::none(),
-        ..DualArmConfig::new(DualArmTask::Cooperative, root())
-    };
+    let mut config = DualArmConfig::new(DualArmTask::Cooperative, root());
+    config.episode_s = 100.0;
+    config.randomisation_scale = 0.0;
+    config.noise = SensorNoise::none();
     let mut env = DualArmEnv::new(config).unwrap();
     g.bench_function("policy_step_t1", |b| {
         b.iter_custom(|n| {
@@ -83,7 +81,8 @@ fn dual_arm_step(c: &mut Criterion) {
             total
         })
     });
-    let ik = IkConfig { rest_gain: 0.2, max_iterations: 50, ..IkConfig::default() };
+    let mut ik = IkConfig::default();
+    (ik.rest_gain, ik.max_iterations) = (0.2, 50);
     let q0 = grasp.ready();
     let start = grasp.forward(&q0);
     g.bench_function("ik_t1", |b| {

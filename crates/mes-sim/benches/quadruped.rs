@@ -21,17 +21,15 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, criterion_group, criterion_main};
 use mes_env::Env;
 use mes_sim::tasks::Stand;
-use mes_sim::{JointModel, PhysicsConfig, QuadrupedConfig, QuadrupedEnv};
+use mes_sim::{JointModel, QuadrupedConfig, QuadrupedEnv};
 
 const RESET_EVERY: u64 = 8000;
 
 fn env(joint_model: JointModel) -> QuadrupedEnv {
     let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/rewards/stand.toml");
-    let config = QuadrupedConfig {
-        physics: PhysicsConfig { joint_model, ..PhysicsConfig::default() },
-        episode_s: 1e3,
-        ..QuadrupedConfig::default()
-    };
+    let mut config = QuadrupedConfig::default();
+    config.physics.joint_model = joint_model;
+    config.episode_s = 1e3;
     let mut env = QuadrupedEnv::new(config, Box::new(Stand::new(&reward, 0.0).unwrap())).unwrap();
     fresh(&mut env);
     env

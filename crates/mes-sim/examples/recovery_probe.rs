@@ -10,7 +10,8 @@ use mes_sim::{QuadrupedConfig, QuadrupedEnv};
 
 fn main() {
     let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/rewards/gait_recovery.toml");
-    let config = QuadrupedConfig { episode_s: 6.0, ..QuadrupedConfig::default() };
+    let mut config = QuadrupedConfig::default();
+    config.episode_s = 6.0;
     let mut env = QuadrupedEnv::new(config, Box::new(GaitRecovery::new(&reward).expect("reward"))).expect("env");
     let script = std::env::var("SCRIPT").unwrap_or_else(|_| "nominal".into());
     let roll_sign: f64 = std::env::var("SIGN").ok().and_then(|s| s.parse().ok()).unwrap_or(1.0);

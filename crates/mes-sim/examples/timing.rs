@@ -17,7 +17,8 @@ fn var(name: &str) -> Option<usize> {
 
 fn main() {
     let reward = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/rewards/stand.toml");
-    let mut config = QuadrupedConfig { episode_s: 1e3, ..QuadrupedConfig::default() };
+    let mut config = QuadrupedConfig::default();
+    config.episode_s = 1e3;
     config.physics.substeps = var("SUB").unwrap_or(config.physics.substeps);
     config.physics.pgs_iterations = var("PGS").unwrap_or(config.physics.pgs_iterations);
     if std::env::var("MB").is_ok() {

@@ -116,10 +116,10 @@ impl FaultArg {
             ),
         };
         let sensor = |var: &str, kind| SensorFault { var: var.into(), channels: vec![FAULT_JOINT], kind };
-        FaultConfig {
-            sensor: vec![sensor("joint_pos", q), sensor("joint_vel", qd)],
-            actuator: vec![ActuatorFault { joints: vec![FAULT_JOINT], kind: a }],
-        }
+        let mut faults = FaultConfig::default();
+        faults.sensor = vec![sensor("joint_pos", q), sensor("joint_vel", qd)];
+        faults.actuator = vec![ActuatorFault { joints: vec![FAULT_JOINT], kind: a }];
+        faults
     }
 }
 

@@ -103,7 +103,8 @@ pub fn eval_env_in(
     let mut spec = spec.clone();
     let mut sim = spec.sim_config();
     sim.episode_s = episode_s;
-    sim.randomisation = RandomisationConfig { preset: ranges.preset().into(), ..RandomisationConfig::default() };
+    sim.randomisation = RandomisationConfig::default();
+    sim.randomisation.preset = ranges.preset().into();
     sim.pushes.magnitude = pushes;
     sim.pushes.interval_s = [2.0, 5.0];
     if let Some(f) = conditions.fault {

@@ -82,7 +82,8 @@ fn the_diversity_term_is_logged_and_checkpointed() {
     let out = std::env::temp_dir().join(format!("mes-pipeline-diversity-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let mut config = pendulum_pipeline("moe");
-    let disc = DiscriminatorConfig { hidden: vec![16], batch_size: 32, capacity: 1000, ..Default::default() };
+    let mut disc = DiscriminatorConfig::default();
+    (disc.hidden, disc.batch_size, disc.capacity) = (vec![16], 32, 1000);
     config.stage2.diversity = Some(DiversitySpec { vars: vec!["theta_dot".into()], discriminator: disc });
     config.validate().unwrap();
     run_pipeline(&config, &out, small()).unwrap();

@@ -31,6 +31,7 @@ const BALL_RADIUS: f64 = 0.025;
 /// (rad); from TOML (`xtask play --robot dual-arm --baseline FILE`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct BaselineConfig {
     /// The pitch the pusher holds the box at, rad (50 deg); the grasp
     /// starts once the box is within `hand_over_margin` of it (0.05 rad).

@@ -10,6 +10,7 @@ use crate::error::SimError;
 /// (pregrasp arm, facing +x) and +`arm_spacing` / 2 (grasp arm, facing -x).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct CellConfig {
     /// Distance between the two arms' bases, m (typically 0.9).
     pub arm_spacing: f64,

@@ -14,6 +14,7 @@ use crate::error::SimError;
 /// A dual-arm env (section 5.3.2).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct DualArmConfig {
     pub task: DualArmTask,
     /// The reward spec, e.g. `configs/rewards/pregrasp.toml`.
@@ -96,6 +97,7 @@ fn default_topple_deg() -> f64 {
 /// rewards see the true state).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct SensorNoise {
     /// Joint positions, rad (0.002), and velocities, rad/s (0.02); the
     /// fingers take a fiftieth of these in m and m/s.
@@ -122,6 +124,7 @@ impl SensorNoise {
 /// What an action of 1 means: the pose offset from the task's nominal pose.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct ActionRanges {
     /// Per position axis, m (0.15).
     pub position_m: f64,

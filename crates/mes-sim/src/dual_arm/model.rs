@@ -52,6 +52,7 @@ pub struct ArmModel {
 
 /// Damped least squares: step sizes and stopping rules of [`ArmModel::inverse`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct IkConfig {
     /// lambda of `J^T (J J^T + lambda^2 I)^-1 e` (m); 0.02 to 0.1 trades
     /// accuracy near singularities for smoothness.

@@ -7,6 +7,7 @@ use super::cell_config::CellConfig;
 /// box's size, mass and friction, its start along the wall, the arms'
 /// bases), each drawn uniformly around `CellConfig::default()`.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
 pub struct CellRanges {
     /// Relative change of each box edge (0.1: +-10%).
     pub box_size: f64,

@@ -17,6 +17,7 @@ use crate::error::SimError;
 /// Gait parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct TrotConfig {
     /// Gait cycle, s (typical 0.4 to 0.6). A whole number of policy periods
     /// (0.4 s = 10 at 25 Hz) makes every cycle sample the same phases, so the

@@ -18,6 +18,7 @@ use crate::error::SimError;
 /// The whole env.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct QuadrupedConfig {
     /// The robot; the shipped `assets/quadruped/quadruped.urdf` when unset.
     pub urdf: Option<PathBuf>,
@@ -36,8 +37,9 @@ pub struct QuadrupedConfig {
 
 /// From epoch `from_epoch` on (until the next stage), the env uses these
 /// settings; unset ones keep the config's value.
-#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct CurriculumStage {
     pub from_epoch: usize,
     /// Push magnitude range, N s.
@@ -68,6 +70,7 @@ impl Default for QuadrupedConfig {
 /// The PD loop and the action mapping (section 3.1).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct ControlConfig {
     /// Policy rate, Hz (25 in the paper).
     pub policy_hz: f64,
@@ -188,6 +191,7 @@ impl ControlConfig {
 /// What the policy observes.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct ObservationConfig {
     /// State variables to emit, by catalogue name, in order; all when empty.
     pub vars: Vec<String>,
@@ -208,6 +212,7 @@ impl Default for ObservationConfig {
 /// overridable.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct RandomisationConfig {
     pub preset: String,
     pub friction: Option<[f64; 2]>,

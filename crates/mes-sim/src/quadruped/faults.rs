@@ -78,6 +78,7 @@ pub struct ActuatorFault {
 /// All faults of a config.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct FaultConfig {
     #[serde(default)]
     pub sensor: Vec<SensorFault>,

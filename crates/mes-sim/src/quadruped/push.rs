@@ -10,6 +10,7 @@ use crate::error::SimError;
 /// direction, every `interval_s` (drawn uniformly) seconds.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct PushConfig {
     /// Impulse magnitude range, N s; `[0, 0]` disables pushes. 30 N s moves
     /// the 30 kg robot at 1 m/s.

@@ -11,6 +11,7 @@ use crate::error::SimError;
 /// and [`Randomisation::testing`].
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct Randomisation {
     /// Contact friction (nominal 0.7): training 0.5-1.5, testing 0.3-1.7.
     pub friction: [f64; 2],

@@ -27,6 +27,7 @@ pub enum JointModel {
 /// The physics settings of a world.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct PhysicsConfig {
     pub joint_model: JointModel,
     /// Solver substeps per physics step (`num_solver_iterations`), 1 to 8;
