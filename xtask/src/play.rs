@@ -13,6 +13,7 @@ use plotters::prelude::*;
 
 use mes_pipeline::{RunConfig, workspace_root};
 
+use crate::policy::{check_actor_fits, load_policy};
 use crate::replay::RolloutRecorder;
 
 #[derive(clap::Args)]
@@ -77,14 +78,12 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
             }
             c.env
         }
-        None => mes_pipeline::EnvSpec {
-            name: "quadruped".into(),
-            random_inputs: 0,
-            select: None,
-            sim: Some(QuadrupedConfig::default()),
-            task: Some(TaskConfig::Stand { reward: "configs/rewards/stand.toml".into(), joint_noise: 0.0 }),
-            dual_arm: None,
-        },
+        None => {
+            let mut spec = mes_pipeline::EnvSpec::new("quadruped");
+            spec.sim = Some(QuadrupedConfig::default());
+            spec.task = Some(TaskConfig::Stand { reward: "configs/rewards/stand.toml".into(), joint_noise: 0.0 });
+            spec
+        }
     };
     let mut sim = spec.sim_config();
     sim.episode_s = sim.episode_s.max(seconds + 1.0);
@@ -131,7 +130,7 @@ pub fn run(args: &PlayArgs) -> Result<()> {
             (controller.clone(), summary, trace, if record { Some(rec.finish()?) } else { None })
         }
         (None, Some(ck)) => {
-            let (actor, config, dir) = crate::evaluate::load_policy(ck)?;
+            let (actor, config, dir) = load_policy(ck)?;
             if config.env.name != "quadruped" || config.env.random_inputs > 0 || config.env.select.is_some() {
                 bail!("{}: play needs a run on the quadruped env without random inputs or env.select", dir.display());
             }
@@ -336,39 +335,5 @@ pub fn record(args: &RecordArgs) -> Result<()> {
             "seed": args.seed,
         })
     );
-    Ok(())
-}
-
-/// A plain MLP actor whose hidden sizes are not its own run config's
-/// `sac.hidden` (a file copied in from another run) is an error naming the
-/// checkpoint; MES actors take their experts' sizes, not the config's.
-pub fn check_actor_matches_config(actor: &mes_sac::PolicyNet, config: &RunConfig, dir: &Path) -> Result<()> {
-    if let mes_sac::PolicyNet::Mlp(net) = actor {
-        let sizes = &net.config().sizes;
-        let hidden = &sizes[1..sizes.len() - 1];
-        if hidden != config.sac.hidden.as_slice() {
-            bail!(
-                "{}: the actor's hidden sizes are {hidden:?}, its config.toml says `sac.hidden` = {:?}: the files come from different runs",
-                dir.display(),
-                config.sac.hidden
-            );
-        }
-    }
-    Ok(())
-}
-
-/// An actor of another run's shape is an error naming the checkpoint, not a
-/// panic inside mes-nn.
-pub fn check_actor_fits(actor: &mes_sac::PolicyNet, obs_dim: usize, act_dim: usize, dir: &Path) -> Result<()> {
-    use mes_nn::Network;
-    if actor.input_dim() != obs_dim || actor.output_dim() != 2 * act_dim {
-        bail!(
-            "{}: the actor reads {} values and writes {}, the env observes {obs_dim} and acts with {act_dim} (needs {} outputs)",
-            dir.display(),
-            actor.input_dim(),
-            actor.output_dim(),
-            2 * act_dim
-        );
-    }
     Ok(())
 }

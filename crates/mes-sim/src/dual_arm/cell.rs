@@ -10,11 +10,12 @@
 
 use rapier3d::prelude::*;
 use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
-use serde::{Deserialize, Serialize};
 
-use super::arm::{ARM_JOINTS, ArmModel};
-use super::scene::{CellObject, CellSupport, insert_object, insert_support};
-use crate::SimError;
+use super::cell_config::{CellConfig, CellSupport};
+use super::model::{ARM_JOINTS, ArmModel};
+use super::scene::{insert_object, insert_support};
+use crate::error::SimError;
+use crate::physics::physics_world;
 
 /// Collision groups: arms, the fixed scene (table, wall), the object.
 const ARM: Group = Group::GROUP_1;
@@ -23,189 +24,6 @@ const OBJECT: Group = Group::GROUP_3;
 
 /// The wall's -x end is at x = -`WALL_START_X`, m.
 const WALL_START_X: f64 = 0.25;
-
-/// Sizes, masses and frictions of the cell, from TOML. Lengths in m, the
-/// table top at z = 0, the arms' bases on it at x = -`arm_spacing` / 2
-/// (pregrasp arm, facing +x) and +`arm_spacing` / 2 (grasp arm, facing -x).
-#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct CellConfig {
-    /// Distance between the two arms' bases, m (typically 0.9).
-    pub arm_spacing: f64,
-    /// The wall: along x, its face towards the arms at y = `wall_y`, m
-    /// (0.30); `wall_height` m tall (0.2); from x = -0.25 to `wall_end_x`
-    /// (0.25; below about 0.04 the box's +x end overhangs the wall's end,
-    /// which leaves the hand, 20 cm across its fingers, room beside it).
-    pub wall_y: f64,
-    pub wall_height: f64,
-    pub wall_end_x: f64,
-    /// Box edge lengths along x, y (towards the wall) and z, m (0.20,
-    /// 0.12, 0.04: the 4 cm thickness is the only width the 8 cm gripper
-    /// stroke spans).
-    pub box_size: [f64; 3],
-    /// Box mass, kg (0.3; randomised 0.2 to 0.5).
-    pub box_mass: f64,
-    /// Box start along the wall, x of its centre, m (0).
-    pub box_x: f64,
-    /// Coulomb friction of the box with the table, the fingers and the end
-    /// effector (0.6); of the wall (0.3, so the box slides along it).
-    pub friction: f64,
-    pub wall_friction: f64,
-    /// Coulomb friction of the pusher's rubber tip and the fingers' rubber
-    /// pads (1.0). rapier averages two colliders' coefficients unless one
-    /// asks for another rule; the pads ask for the larger, so against the
-    /// box they grip with this whatever the box's own friction.
-    pub pad_friction: f64,
-    /// Offsets of the two arms' bases from their nominal places (pregrasp,
-    /// grasp), m: calibration error (randomised +-1 cm).
-    pub base_offset: [[f64; 3]; 2],
-    /// Physics substeps per 400 Hz step (rapier's `num_solver_iterations`).
-    pub substeps: usize,
-    /// The object (the box, or a torus: section 5.5) and what it leans on
-    /// (the flat wall, or a round one).
-    pub object: CellObject,
-    pub support: CellSupport,
-    /// The torus's centre-line radius, m (0.07: 18 cm across, like the box's
-    /// 20 cm length; its tube is `box_size[2]` thick).
-    pub torus_radius: f64,
-    /// The round wall's radius, m (0.3).
-    pub round_wall_radius: f64,
-    /// With `CellSupport::GraspBase`, the block's depth behind its face, m
-    /// (0.30; the grasp arm stands at its middle).
-    pub grasp_base_depth: f64,
-}
-
-impl Default for CellConfig {
-    fn default() -> Self {
-        Self {
-            arm_spacing: 0.9,
-            wall_y: 0.30,
-            wall_height: 0.20,
-            wall_end_x: 0.25,
-            box_size: [0.20, 0.12, 0.04],
-            box_mass: 0.3,
-            box_x: 0.0,
-            friction: 0.6,
-            wall_friction: 0.3,
-            pad_friction: 1.0,
-            base_offset: [[0.0; 3]; 2],
-            substeps: 4,
-            object: CellObject::Box,
-            support: CellSupport::Wall,
-            torus_radius: 0.07,
-            round_wall_radius: 0.3,
-            grasp_base_depth: 0.30,
-        }
-    }
-}
-
-/// The training ranges of the cell's randomisation (section 5.3.2: the
-/// box's size, mass and friction, its start along the wall, the arms'
-/// bases), each drawn uniformly around `CellConfig::default()`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CellRanges {
-    /// Relative change of each box edge (0.1: +-10%).
-    pub box_size: f64,
-    /// Box mass, kg ([0.2, 0.5]).
-    pub box_mass: [f64; 2],
-    /// Box and wall friction ([0.5, 0.8], [0.2, 0.4]).
-    pub friction: [f64; 2],
-    pub wall_friction: [f64; 2],
-    /// Box start along the wall, m (+-0.05).
-    pub box_x: f64,
-    /// Each base coordinate, m (+-0.01).
-    pub base_offset: f64,
-}
-
-impl Default for CellRanges {
-    fn default() -> Self {
-        Self {
-            box_size: 0.1,
-            box_mass: [0.2, 0.5],
-            friction: [0.5, 0.8],
-            wall_friction: [0.2, 0.4],
-            box_x: 0.05,
-            base_offset: 0.01,
-        }
-    }
-}
-
-impl CellRanges {
-    /// The ranges shrunk towards the nominal cell by `scale` in [0, 1]
-    /// (0: always the nominal cell), as curricula do (section 3.2.4).
-    pub fn scaled(&self, scale: f64) -> Self {
-        let s = scale.clamp(0.0, 1.0);
-        let nominal = CellConfig::default();
-        let around = |[lo, hi]: [f64; 2], at: f64| [at + s * (lo - at), at + s * (hi - at)];
-        Self {
-            box_size: s * self.box_size,
-            box_mass: around(self.box_mass, nominal.box_mass),
-            friction: around(self.friction, nominal.friction),
-            wall_friction: around(self.wall_friction, nominal.wall_friction),
-            box_x: s * self.box_x,
-            base_offset: s * self.base_offset,
-        }
-    }
-}
-
-impl CellConfig {
-    /// A cell drawn from `ranges` with `seed` (the same seed, the same cell).
-    pub fn randomised(seed: u64, ranges: &CellRanges) -> Self {
-        Self::default().randomise(seed, ranges)
-    }
-
-    /// This cell with its box and bases drawn from `ranges` with `seed`:
-    /// mass and frictions from their ranges, sizes, start and base offsets
-    /// around this cell's; the rest kept.
-    pub fn randomise(&self, seed: u64, ranges: &CellRanges) -> Self {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x6475_616c_5f61_726d);
-        let mut between = |[lo, hi]: [f64; 2]| rng.random_range(lo..=hi);
-        let box_mass = between(ranges.box_mass);
-        let friction = between(ranges.friction);
-        let wall_friction = between(ranges.wall_friction);
-        let box_size = self.box_size.map(|s| s * (1.0 + rng.random_range(-ranges.box_size..=ranges.box_size)));
-        let box_x = self.box_x + rng.random_range(-ranges.box_x..=ranges.box_x);
-        let b = ranges.base_offset;
-        let base_offset = self.base_offset.map(|o| o.map(|v| v + rng.random_range(-b..=b)));
-        Self { box_size, box_mass, friction, wall_friction, box_x, base_offset, ..self.clone() }
-    }
-}
-
-impl CellConfig {
-    pub fn validate(&self) -> Result<(), SimError> {
-        let pos = |f: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && v > lo && v <= hi {
-                Ok(())
-            } else {
-                Err(SimError::config(f, v, format!("must be in ({lo}, {hi}]")))
-            }
-        };
-        pos("cell.arm_spacing", self.arm_spacing, 0.3, 2.0)?;
-        pos("cell.wall_y", self.wall_y, 0.05, 0.8)?;
-        pos("cell.wall_height", self.wall_height, 0.01, 1.0)?;
-        SimError::check_range("cell.wall_end_x", self.wall_end_x, -0.3, 0.5)?;
-        for (i, &s) in self.box_size.iter().enumerate() {
-            pos(&format!("cell.box_size[{i}]"), s, 0.005, 0.5)?;
-        }
-        pos("cell.box_mass", self.box_mass, 0.0, 10.0)?;
-        pos("cell.friction", self.friction, 0.0, 2.0)?;
-        pos("cell.wall_friction", self.wall_friction, -1e-12, 2.0)?;
-        pos("cell.pad_friction", self.pad_friction, -1e-12, 2.0)?;
-        SimError::check_range("cell.box_x", self.box_x, -0.3, 0.3)?;
-        if let Some(v) = self.base_offset.iter().flatten().find(|v| !(v.is_finite() && v.abs() <= 0.1)) {
-            return Err(SimError::config("cell.base_offset", v, "each must be in [-0.1, 0.1] m"));
-        }
-        pos("cell.torus_radius", self.torus_radius, self.box_size[2] / 2.0, 0.3)?;
-        pos("cell.round_wall_radius", self.round_wall_radius, 0.05, 5.0)?;
-        // The arm's base (a 6 cm radius) must fit on the block.
-        pos("cell.grasp_base_depth", self.grasp_base_depth, 0.12, 1.0)?;
-        if !(1..=20).contains(&self.substeps) {
-            return Err(SimError::config("cell.substeps", self.substeps, "must be in [1, 20]"));
-        }
-        Ok(())
-    }
-}
 
 /// One arm in the world: its bodies and the multibody links of its joints.
 #[derive(Debug)]
@@ -265,9 +83,7 @@ impl Cell {
     /// `dt` is the physics step, s (1/400).
     pub fn new(pregrasp: &ArmModel, grasp: &ArmModel, config: &CellConfig, dt: f64) -> Result<Self, SimError> {
         config.validate()?;
-        let mut pw = PhysicsWorld { gravity: Vector::new(0.0, 0.0, -9.81), ..PhysicsWorld::default() };
-        pw.integration_parameters.dt = dt as Real;
-        pw.integration_parameters.num_solver_iterations = config.substeps;
+        let mut pw = physics_world(dt, config.substeps);
         let fixed = |b: ColliderBuilder, x: f64, y: f64, z: f64, mu: f64| {
             b.translation(Vector::new(x as Real, y as Real, z as Real))
                 .friction(mu as Real)
@@ -475,15 +291,17 @@ impl Cell {
 
     /// A recorder of this cell (call after placing the arms): both arms'
     /// links, the box as the object, table and wall once.
-    pub fn recorder(&self, title: &str, series: &[(&str, &str, &str)]) -> Result<crate::Recorder, SimError> {
-        let mut moving: Vec<(String, crate::ShapeRole, ColliderHandle)> = Vec::new();
+    pub fn recorder(&self, title: &str, series: &[(&str, &str, &str)]) -> Result<crate::recording::Recorder, SimError> {
+        let mut moving: Vec<(String, crate::recording::ShapeRole, ColliderHandle)> = Vec::new();
         for arm in &self.arms {
-            moving.extend(arm.colliders.iter().map(|(n, h)| (n.clone(), crate::ShapeRole::Link, *h)));
+            moving.extend(arm.colliders.iter().map(|(n, h)| (n.clone(), crate::recording::ShapeRole::Link, *h)));
         }
-        moving.extend(self.object_colliders.iter().map(|&c| ("object".to_owned(), crate::ShapeRole::Object, c)));
-        let mut r = crate::Recorder::from_physics(&self.pw, &moving, title, 25.0, series)?;
+        moving.extend(
+            self.object_colliders.iter().map(|&c| ("object".to_owned(), crate::recording::ShapeRole::Object, c)),
+        );
+        let mut r = crate::recording::Recorder::from_physics(&self.pw, &moving, title, 25.0, series)?;
         let p = self.object_pose().translation;
-        r.set_camera(crate::Camera { target: [p.x as f64, p.y as f64, 0.1], distance: 1.1 });
+        r.set_camera(crate::recording::Camera { target: [p.x as f64, p.y as f64, 0.1], distance: 1.1 });
         Ok(r)
     }
 
@@ -516,7 +334,7 @@ fn insert_arm(pw: &mut PhysicsWorld, model: &ArmModel, base: Pose, config: &Cell
         UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
     );
     let urdf = model.urdf();
-    let movable: Vec<&super::arm::ArmJoint> =
+    let movable: Vec<&super::model::ArmJoint> =
         model.joints().iter().chain(model.fingers().into_iter().flatten()).collect();
     let mut joints = Vec::new();
     for j in movable {

@@ -7,13 +7,14 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::baseline::BaselineConfig;
-use super::cell::CellConfig;
+use super::cell_config::CellConfig;
 use super::task::DualArmTask;
-use crate::SimError;
+use crate::error::SimError;
 
 /// A dual-arm env (section 5.3.2).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
+#[non_exhaustive]
 pub struct DualArmConfig {
     pub task: DualArmTask,
     /// The reward spec, e.g. `configs/rewards/pregrasp.toml`.
@@ -96,6 +97,7 @@ fn default_topple_deg() -> f64 {
 /// rewards see the true state).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct SensorNoise {
     /// Joint positions, rad (0.002), and velocities, rad/s (0.02); the
     /// fingers take a fiftieth of these in m and m/s.
@@ -122,6 +124,7 @@ impl SensorNoise {
 /// What an action of 1 means: the pose offset from the task's nominal pose.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct ActionRanges {
     /// Per position axis, m (0.15).
     pub position_m: f64,
@@ -178,7 +181,7 @@ impl DualArmConfig {
         range("topple_deg", self.topple_deg, self.pitch_target_deg, 180.0)?;
         self.cell.validate()?;
         // Every cell an episode can draw must be valid too.
-        let r = super::cell::CellRanges::default().scaled(self.randomisation_scale);
+        let r = super::randomisation::CellRanges::default().scaled(self.randomisation_scale);
         let c = &self.cell;
         if c.box_x.abs() + r.box_x > 0.3 {
             return Err(SimError::config(
