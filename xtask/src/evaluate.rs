@@ -31,6 +31,7 @@ mod episode;
 mod gait_recovery;
 mod grasp;
 mod robust;
+mod switch;
 #[cfg(test)]
 mod tests;
 mod trot;
@@ -44,6 +45,7 @@ pub use env::*;
 pub use episode::held_out_seed;
 use episode::{Output, SuiteRun};
 pub use gait_recovery::*;
+pub use switch::Controller;
 
 use crate::policy::{actor_dims, load_policy};
 
@@ -84,6 +86,10 @@ pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {
         );
     }
     drop(probe);
+    let switcher = match args.controller {
+        Controller::Network => None,
+        Controller::Switch => Some(switch::Switch::load(&dir)?),
+    };
     let seeds: Vec<u64> = (0..episodes as u64).map(|i| held_out_seed(args.seed, i)).collect();
     bar.set_length(episodes as u64);
     let checkpoint = dir.display().to_string();
@@ -96,10 +102,12 @@ pub fn evaluate(args: &EvaluateArgs, bar: &ProgressBar) -> Result<String> {
         pushes: args.pushes,
         fault: args.fault.map(FaultArg::name),
         scene: args.scene.name(),
+        controller: switcher.as_ref().map(|s| format!("switch {}", s.names)),
         report: (),
     };
     let run = SuiteRun {
         suite: args.suite,
+        switch: switcher.as_ref(),
         actor: &actor,
         spec: &config.env,
         columns: &columns,

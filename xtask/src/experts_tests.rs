@@ -30,6 +30,7 @@ fn shipped_experts_load_and_act_on_their_suites() {
             pushes: false,
             fault: None,
             scene: crate::evaluate::SceneArg::Flat,
+            controller: crate::evaluate::Controller::Network,
             threads: 1,
             output: Default::default(),
         };
@@ -152,6 +153,7 @@ fn a_mela_of_the_shipped_experts_forced_to_one_scores_as_that_expert_alone() {
                 pushes: false,
                 fault: None,
                 scene: crate::evaluate::SceneArg::Flat,
+                controller: crate::evaluate::Controller::Network,
                 threads: 2,
                 output: Default::default(),
             };
@@ -189,6 +191,7 @@ fn the_shipped_mes_policy_runs_the_robust_suite() {
         pushes: true,
         fault: None,
         scene: crate::evaluate::SceneArg::Flat,
+        controller: crate::evaluate::Controller::Network,
         threads: 2,
         output: Default::default(),
     };

@@ -180,6 +180,10 @@ pub struct EvaluateArgs {
     /// The ground (section 5.5.1).
     #[arg(long, value_enum, default_value_t = SceneArg::Flat)]
     pub scene: SceneArg,
+    /// Who acts: the checkpoint's `network`, or `switch`, a MES policy's
+    /// two experts under its fallen/upright rule without the gate.
+    #[arg(long, value_enum, default_value_t = super::Controller::Network)]
+    pub controller: super::Controller,
     /// Episodes run on this many threads (the numbers do not depend on it).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,

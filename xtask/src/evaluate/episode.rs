@@ -72,6 +72,8 @@ fn network_policy<'a>(
 /// reads, the env it runs in, the seeds and threads.
 pub(super) struct SuiteRun<'a> {
     pub suite: Suite,
+    /// `--controller switch`: the experts under the rule act, not `actor`.
+    pub switch: Option<&'a super::switch::Switch>,
     pub actor: &'a PolicyNet,
     pub spec: &'a EnvSpec,
     pub columns: &'a Option<Vec<usize>>,
@@ -92,8 +94,11 @@ impl SuiteRun<'_> {
         let episode = &episode;
         run_episodes(self.seeds, self.threads, self.bar, &|| {
             let (mut env, reference) = eval_env_in(self.spec, self.suite, self.conditions, self.suite.episode_s())?;
-            let mut policy = network_policy(self.actor, &env, self.columns.clone());
-            Ok(move |seed| episode(&mut env, &mut policy, seed, reference.as_ref()))
+            let mut policy: Box<Policy<'_>> = match self.switch {
+                Some(switch) => Box::new(switch.policy(&env)),
+                None => Box::new(network_policy(self.actor, &env, self.columns.clone())),
+            };
+            Ok(move |seed| episode(&mut env, &mut *policy, seed, reference.as_ref()))
         })
     }
 }
@@ -153,6 +158,9 @@ pub(super) struct Output<'a, R: Serialize> {
     pub pushes: bool,
     pub fault: Option<&'a str>,
     pub scene: &'a str,
+    /// `switch NAMES` for `--controller switch` (absent for the network).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
     #[serde(flatten)]
     pub report: R,
 }
@@ -160,7 +168,8 @@ pub(super) struct Output<'a, R: Serialize> {
 impl Output<'_, ()> {
     /// The JSON line with `report`.
     pub(super) fn line<R: Serialize>(self, report: R) -> Result<String> {
-        let Output { suite, checkpoint, episodes, seed, ranges, pushes, fault, scene, .. } = self;
-        Ok(serde_json::to_string(&Output { suite, checkpoint, episodes, seed, ranges, pushes, fault, scene, report })?)
+        let Output { suite, checkpoint, episodes, seed, ranges, pushes, fault, scene, controller, .. } = self;
+        let line = Output { suite, checkpoint, episodes, seed, ranges, pushes, fault, scene, controller, report };
+        Ok(serde_json::to_string(&line)?)
     }
 }

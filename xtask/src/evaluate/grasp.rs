@@ -22,6 +22,7 @@ pub fn evaluate(args: &EvaluateArgs, episodes: usize) -> Result<String> {
         || args.fault.is_some()
         || args.scene != SceneArg::Flat
         || args.ranges != Ranges::Training
+        || args.controller != crate::evaluate::Controller::Network
         || args.threads != 1;
     if quadruped_only {
         bail!("--suite grasp takes --checkpoint, --episodes and --seed only (its cells are the run's env's)");
@@ -84,6 +85,7 @@ mod tests {
             pushes: false,
             fault: None,
             scene: SceneArg::Flat,
+            controller: crate::evaluate::Controller::Network,
             threads: 1,
             output: Default::default(),
         }

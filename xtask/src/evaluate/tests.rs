@@ -123,6 +123,7 @@ fn evaluate_reads_a_shipped_expert_and_ignores_the_thread_count() {
         pushes: false,
         fault: None,
         scene: crate::evaluate::SceneArg::Flat,
+        controller: Controller::Network,
         threads,
         output: Default::default(),
     };
@@ -188,4 +189,36 @@ fn suite_conditions_reach_the_env() {
     assert_eq!(c.faults.actuator[0].joints, vec![FAULT_JOINT]);
     assert!(matches!(c.scene, mes_sim::Scene::Planks { .. }));
     assert_eq!(c.randomisation.preset, "testing");
+}
+
+/// `--controller switch`: the shipped MES policy's two experts under the
+/// fallen/upright rule, named in the JSON line; it gets up from a fall
+/// and trots on held-out starts. A checkpoint that is no MES policy (an
+/// expert) is refused by name.
+#[test]
+fn the_switch_acts_with_the_experts_of_a_mes_policy() {
+    let root = workspace_root();
+    let args = |checkpoint: &str| EvaluateArgs {
+        checkpoint: root.join(checkpoint),
+        suite: Suite::Robust,
+        episodes: Some(3),
+        seed: 0,
+        ranges: Ranges::Training,
+        pushes: false,
+        fault: None,
+        scene: SceneArg::Flat,
+        controller: Controller::Switch,
+        threads: 1,
+        output: Default::default(),
+    };
+    let bar = ProgressBar::hidden();
+    let line = evaluate(&args("assets/policies/robust_mela"), &bar).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+    assert_eq!(v["controller"], "switch gait_recovery|trot", "{line}");
+    assert!(v["success_rate"].as_f64().unwrap() >= 2.0 / 3.0, "{line}");
+    let network = EvaluateArgs { controller: Controller::Network, ..args("assets/policies/robust_mela") };
+    let v: serde_json::Value = serde_json::from_str(&evaluate(&network, &bar).unwrap()).unwrap();
+    assert!(v.get("controller").is_none());
+    let err = format!("{:#}", evaluate(&args("assets/experts/trot"), &bar).unwrap_err());
+    assert!(err.contains("synthesis.json"), "{err}");
 }
