@@ -141,7 +141,7 @@ mod cli_tests {
         let err = play::run(&args).unwrap_err().to_string();
         assert!(err.contains("--seconds -5") && err.contains("(0, 3600]"), "{err}");
         let Command::RecordReference(args) =
-            Cli::try_parse_from(["xtask", "record-reference", "--settle", "-1"]).unwrap().command
+            Cli::try_parse_from(["xtask", "record-reference", "--settle", "-1", "--out", "r.csv"]).unwrap().command
         else {
             panic!("record-reference")
         };
@@ -153,7 +153,9 @@ mod cli_tests {
     #[test]
     fn record_reference_checks_settle_against_seconds() {
         let Command::RecordReference(args) =
-            Cli::try_parse_from(["xtask", "record-reference", "--seconds", "3", "--settle", "5"]).unwrap().command
+            Cli::try_parse_from(["xtask", "record-reference", "--seconds", "3", "--settle", "5", "--out", "r.csv"])
+                .unwrap()
+                .command
         else {
             panic!("record-reference")
         };

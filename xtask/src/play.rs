@@ -11,7 +11,7 @@ use mes_sim::tasks::TaskConfig;
 use mes_sim::{BaselineTrot, Measurement, PlaySummary, QuadrupedConfig, QuadrupedEnv, TrotConfig, play_observed};
 use plotters::prelude::*;
 
-use mes_pipeline::{RunConfig, workspace_root};
+use mes_pipeline::RunConfig;
 
 use crate::policy::{check_actor_fits, load_policy};
 use crate::replay::RolloutRecorder;
@@ -94,6 +94,9 @@ fn controller_env(config: Option<&Path>, seconds: f64) -> Result<QuadrupedEnv> {
 pub fn run(args: &PlayArgs) -> Result<()> {
     if !(args.seconds.is_finite() && args.seconds > 0.0 && args.seconds <= 3600.0) {
         bail!("--seconds {}: must be in (0, 3600]", args.seconds);
+    }
+    if let Some(out) = &args.out {
+        refuse_run_dir(out)?;
     }
     match args.robot.as_str() {
         "quadruped" => {}
@@ -302,8 +305,23 @@ pub struct RecordArgs {
     settle: f64,
     #[arg(long, default_value_t = 0, value_parser = crate::cli::parse_seed, allow_hyphen_values = true)]
     seed: u64,
-    #[arg(long, default_value = "assets/quadruped/trot_reference.csv")]
+    /// Where the reference CSV goes (relative to the current directory).
+    /// The shipped one is `assets/quadruped/trot_reference.csv`.
+    #[arg(long)]
     out: PathBuf,
+    /// Replace `--out` if it exists (the shipped reference, say).
+    #[arg(long)]
+    force: bool,
+}
+
+/// `play --out` writes `summary.json`, `trace.csv` and more: never into
+/// a run, pipeline or expert directory (whose `summary.json` is the run's).
+pub fn refuse_run_dir(out: &Path) -> Result<()> {
+    let ours = mes_sac::run_dir::is_marked(out) || out.join("checkpoints").is_dir() || out.join("state.json").is_file();
+    if ours {
+        bail!("--out {}: that is a run or expert directory; play writes its trace elsewhere", out.display());
+    }
+    Ok(())
 }
 
 pub fn record(args: &RecordArgs) -> Result<()> {
@@ -318,11 +336,15 @@ pub fn record(args: &RecordArgs) -> Result<()> {
             args.seconds
         );
     }
+    // Checked before any work: a reference already there (the shipped one
+    // the trot task imitates) is replaced only when asked.
+    if args.out.exists() && !args.force {
+        bail!("--out {} exists: pass --force to replace it (or write elsewhere)", args.out.display());
+    }
     let mut env = controller_env(None, args.seconds)?;
     let mut trot = BaselineTrot::new(env.model(), trot_config(args.trot.as_deref())?)?;
     let (reference, summary) = trot.record_reference(&mut env, args.seed, args.seconds, args.settle)?;
-    let out = if args.out.is_relative() { workspace_root().join(&args.out) } else { args.out.clone() };
-    reference.save(&out)?;
+    reference.save(&args.out)?;
     println!(
         "{}",
         serde_json::json!({

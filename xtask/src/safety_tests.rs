@@ -203,3 +203,37 @@ fn a_resume_with_an_edited_config_is_refused_unless_allowed() {
     assert_eq!(from, [0, 1], "{compute}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Item 6: `play --out RUN` would replace the run's `summary.json`, and
+/// `record-reference` onto an existing file (its old default was the
+/// shipped reference) replaced it unasked: both refused before any work.
+#[test]
+fn outputs_never_land_on_a_runs_files_or_the_shipped_reference() {
+    let dir = temp("play-out");
+    train_run(&tiny(), &dir, false).unwrap();
+    let err = format!("{:#}", crate::play::refuse_run_dir(&dir).unwrap_err());
+    assert!(err.contains("run or expert directory"), "{err}");
+    crate::play::refuse_run_dir(&dir.join("played")).unwrap();
+    let reference = dir.join("reference.csv");
+    std::fs::write(&reference, b"mine").unwrap();
+    use clap::Parser;
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        record: crate::play::RecordArgs,
+    }
+    let args = Cli::try_parse_from([
+        "record-reference",
+        "--seconds",
+        "2",
+        "--settle",
+        "1",
+        "--out",
+        reference.to_str().unwrap(),
+    ])
+    .unwrap();
+    let err = format!("{:#}", crate::play::record(&args.record).unwrap_err());
+    assert!(err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read(&reference).unwrap(), b"mine");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
