@@ -237,3 +237,36 @@ fn outputs_never_land_on_a_runs_files_or_the_shipped_reference() {
     assert_eq!(std::fs::read(&reference).unwrap(), b"mine");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// "Also": a study of two configs with one file name is refused before
+/// any run (they would share `<name>-s<seed>`); a study's fresh runs pass
+/// the run-directory claim (it writes their config.toml first).
+#[test]
+fn a_study_refuses_two_configs_of_one_name_and_trains_the_others() {
+    use clap::Parser;
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        study: crate::study::StudyArgs,
+    }
+    let base = temp("study");
+    std::fs::create_dir_all(base.join("a")).unwrap();
+    std::fs::write(base.join("a/tiny.toml"), tiny().to_toml()).unwrap();
+    std::fs::create_dir_all(base.join("b")).unwrap();
+    std::fs::write(base.join("b/tiny.toml"), tiny().to_toml()).unwrap();
+    let parse = |configs: &[&str]| {
+        let mut args =
+            vec!["study".to_string(), "--seeds".into(), "1".into(), "--checkpoint-steps".into(), "100".into()];
+        args.extend(["--out".into(), base.join("out").display().to_string()]);
+        for c in configs {
+            args.extend(["--config".into(), base.join(c).display().to_string()]);
+        }
+        Cli::try_parse_from(args).unwrap().study
+    };
+    let err = format!("{:#}", crate::study::run(&parse(&["a/tiny.toml", "b/tiny.toml"])).unwrap_err());
+    assert!(err.contains("share the name"), "{err}");
+    assert!(!base.join("out").exists(), "a refused study made its directory");
+    crate::study::run(&parse(&["a/tiny.toml"])).unwrap();
+    assert!(base.join("out/tiny-s0/checkpoints/latest").exists());
+    std::fs::remove_dir_all(&base).unwrap();
+}

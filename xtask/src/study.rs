@@ -40,6 +40,18 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             Ok((name, RunConfig::load(p)?))
         })
         .collect::<Result<Vec<_>>>()?;
+    // Runs are named by the config's file name: two configs of one name
+    // (configs/experts/trot.toml, configs/locomotion/trot.toml) would share
+    // their run directories, one trained and reported twice.
+    for (i, (name, _)) in configs.iter().enumerate() {
+        if let Some(j) = configs[..i].iter().position(|(n, _)| n == name) {
+            anyhow::bail!(
+                "--config {} and --config {} share the name {name:?}, which names their runs ({name}-s<seed>): copy one under another name",
+                args.configs[j].display(),
+                args.configs[i].display()
+            );
+        }
+    }
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     for seed in 0..args.seeds {
         for (name, config) in &configs {
@@ -49,7 +61,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
             config.train.seed = seed;
             config.train.progress = false;
             if !resume {
-                std::fs::create_dir_all(&out)?;
+                mes_sac::run_dir::claim(&out, "run", false)?;
                 std::fs::write(out.join("config.toml"), config.to_toml())?;
             } else {
                 config = RunConfig::load(&out.join("config.toml"))?;
