@@ -13,9 +13,10 @@
 //! `gamma^(T/2)` or less, so a biased tail shrinks the measured bias by at
 //! most that factor rather than inventing one). The critics estimate the
 //! soft value of the stochastic policy, the episodes are the deterministic
-//! policy's, and the reward is the env's (no reward hook): with the small
-//! temperatures of our configs these differences are small against the
-//! over-estimation this is meant to catch.
+//! policy's, and the reward is the env's (no reward hook). The soft value's
+//! entropy bonus (`-alpha log pi` of later steps) is not in the return, so
+//! a calibrated critic reads somewhat below 0 (about -20 on the trot with
+//! alpha near 0.01): the sign and the trend say more than the size.
 
 use mes_nn::{Tensor, TensorPool};
 
