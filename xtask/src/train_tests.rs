@@ -191,3 +191,64 @@ fn a_second_writer_is_refused_while_a_run_is_training() {
     train_run(&c, &dir, false).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `epoch_end = "continue"` on the quadruped: episodes run across epochs
+/// of 4 steps while the curriculum changes the pushes (one every 1-2 steps)
+/// under them; a run resumed after epoch 4 (its episode rebuilt by replaying
+/// the checkpoint's actions and epoch boundaries) logs what an uninterrupted
+/// run logs.
+#[test]
+fn a_quadruped_episode_across_epochs_resumes_to_the_same_logs() {
+    let root = workspace_root();
+    let text = std::fs::read_to_string(root.join("configs/locomotion/trot.toml")).unwrap();
+    let head = &text[..text.find("[env.sim.pushes]").unwrap()];
+    let stages: String = [(0, 2.0, 4.0), (1, 20.0, 30.0), (2, 5.0, 10.0), (3, 30.0, 40.0), (4, 10.0, 15.0), (5, 25.0, 30.0)]
+        .iter()
+        .map(|(e, lo, hi)| {
+            format!("[[env.sim.curriculum]]\nfrom_epoch = {e}\npush_magnitude = [{lo:.1}, {hi:.1}]\nregularisation_scale = 0.{}\n", e + 3)
+        })
+        .collect();
+    let toml = format!(
+        "{head}
+[env.sim.pushes]
+magnitude = [2.0, 4.0]
+interval_s = [0.04, 0.08]
+{stages}
+[sac]
+precision = \"f32\"
+hidden = [16, 16]
+batch_size = 8
+learning_starts = 10
+[train]
+seed = 5
+epochs = 8
+steps_per_epoch = 4
+eval_episodes = 1
+checkpoint_replay = true
+threads = 1
+progress = false
+"
+    );
+    let mut config = RunConfig::parse(&toml, Path::new("inline.toml")).unwrap();
+    assert_eq!(config.train.epoch_end, mes_sac::EpochEnd::Continue, "the default");
+    let base = std::env::temp_dir().join(format!("mes-epoch-end-quadruped-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let (straight, split) = (base.join("straight"), base.join("split"));
+    // Take the first seed whose checkpoint after epoch 4 holds an episode
+    // that began in an earlier epoch (the case under test).
+    let crossing = (5..25).find(|&seed| {
+        config.train.seed = seed;
+        let mut first = config.clone();
+        first.train.epochs = 4;
+        let _ = std::fs::remove_dir_all(&split);
+        train_run(&first, &split, false).unwrap();
+        let state = std::fs::read_to_string(split.join("checkpoints/epoch-000004/state.json")).unwrap();
+        let state: serde_json::Value = serde_json::from_str(&state).unwrap();
+        state["open_episode"]["epochs"].as_array().is_some_and(|e| !e.is_empty())
+    });
+    assert!(crossing.is_some(), "no seed's epoch 4 ended inside an episode begun before it");
+    train_run(&config, &straight, false).unwrap();
+    train_run(&config, &split, true).unwrap();
+    assert_eq!(log_without_timings(&straight), log_without_timings(&split));
+    let _ = std::fs::remove_dir_all(&base);
+}

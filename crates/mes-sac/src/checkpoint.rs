@@ -13,8 +13,9 @@ use std::path::Path;
 use mes_nn::{AdamState, Module, NamedTensors, Tensor, tensors_from_bytes, tensors_to_bytes, write_atomic};
 use serde::{Deserialize, Serialize};
 
+use crate::open_episode::OpenEpisode;
 use crate::trainer::{Progress, Trainer};
-use crate::{PolicyNet, ReplayBuffer, SacError};
+use crate::{EpochEnd, PolicyNet, ReplayBuffer, SacError};
 
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -31,6 +32,13 @@ struct State {
     rng_word_pos: String,
     /// `[len, pos, capacity]`, or `None` when the replay buffer was not saved.
     replay: Option<[usize; 3]>,
+    /// `train.epoch_end` of the run; absent in checkpoints written before
+    /// it existed, whose epochs all truncated their episodes.
+    #[serde(default)]
+    epoch_end: Option<EpochEnd>,
+    /// The training episode in progress (`EpochEnd::Continue`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    open_episode: Option<OpenEpisode>,
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SacError + '_ {
@@ -214,6 +222,8 @@ fn write_into(t: &Trainer, tmp: &Path) -> Result<(), SacError> {
         rng_stream: t.rng.get_stream(),
         rng_word_pos: t.rng.get_word_pos().to_string(),
         replay,
+        epoch_end: Some(t.train.epoch_end),
+        open_episode: t.open.clone(),
     };
     let json = serde_json::to_string_pretty(&state).expect("state serialises");
     write_atomic(&tmp.join("state.json"), json.as_bytes())?;
@@ -251,6 +261,13 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
     let ck = dir.join(name.trim());
     let state_path = ck.join("state.json");
     let state: State = serde_json::from_slice(&read(&state_path)?).map_err(|e| bad(&state_path, e.to_string()))?;
+    if state.epoch_end.is_none() && t.train.epoch_end == EpochEnd::Continue {
+        return Err(bad(
+            &state_path,
+            "no `epoch_end`: written before `train.epoch_end` existed, when every epoch cut its episode; \
+             resume it as it was trained with `epoch_end = \"truncate\"` under [train] in the run's config.toml",
+        ));
+    }
     let sac = &mut t.sac;
     if state.actor_kind != sac.actor.kind() {
         return Err(bad(
@@ -343,5 +360,8 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
         wall_s: state.wall_s,
         term_names: state.term_names,
     };
+    if let Some(open) = state.open_episode {
+        t.reopen(open);
+    }
     Ok(())
 }

@@ -259,6 +259,24 @@ pub struct TrainConfig {
     /// 1, or 2 and more for two lanes. Results are bit-identical either
     /// way; use 1 when several runs share the cores.
     pub threads: usize,
+    /// What the end of an epoch does to the training episode in progress.
+    pub epoch_end: EpochEnd,
+}
+
+/// What the end of an epoch does to the training episode in progress.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpochEnd {
+    /// The episode runs on into the next epoch, as stable-baselines3's do
+    /// (the default): an epoch is only a unit of logging. A checkpoint keeps
+    /// the episode's reset seed and actions, and a resume replays them to
+    /// rebuild the simulator's state, so resuming stays exact.
+    #[default]
+    Continue,
+    /// The episode is cut at the epoch's last step (a time-limit truncation:
+    /// values still bootstrap) and the next epoch starts a fresh one: how
+    /// every run before `epoch_end` existed was trained (their configs say so).
+    Truncate,
 }
 
 impl Default for TrainConfig {
@@ -274,6 +292,7 @@ impl Default for TrainConfig {
             keep_best: false,
             progress: true,
             threads: 2,
+            epoch_end: EpochEnd::Continue,
         }
     }
 }

@@ -49,6 +49,7 @@ mod eval;
 mod gate_fit;
 mod log;
 mod losses;
+mod open_episode;
 mod policy;
 mod q_bias;
 mod replay;
@@ -58,7 +59,7 @@ mod trainer;
 
 pub use agent::{Sac, UpdateStats, UpdateTrace};
 pub use bc::{CloneConfig, CloneLoss, clone_loss};
-pub use config::{ActorKind, SacConfig, TrainConfig, Variant, WarmupActions};
+pub use config::{ActorKind, EpochEnd, SacConfig, TrainConfig, Variant, WarmupActions};
 pub use discriminator::{Discriminator, DiscriminatorConfig, DiversityHook, discriminator_loss};
 pub use error::SacError;
 pub use eval::{

@@ -2,9 +2,11 @@
 //! policy's own actions), updates,
 //! deterministic evaluation, logs and checkpoints.
 //!
-//! An epoch ends any episode in progress (as a time-limit truncation, so
-//! values still bootstrap): a checkpoint then needs no simulator state, and
-//! a run resumed from it continues bit-identically.
+//! An episode runs on across epoch boundaries (`EpochEnd::Continue`, as
+//! stable-baselines3's do): a checkpoint keeps the episode in progress as its
+//! seed and actions ([`crate::open_episode`]), and a run resumed from it
+//! replays them and continues bit-identically. `EpochEnd::Truncate` cuts it
+//! at each epoch's end instead, as every run before that option did.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -16,7 +18,8 @@ use rand::RngExt;
 
 use crate::eval::{evaluate_policy, scale_action};
 use crate::log::{EpochLog, EpochRow};
-use crate::{PolicyNet, ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats, WarmupActions};
+use crate::open_episode::OpenEpisode;
+use crate::{EpochEnd, PolicyNet, ReplayBuffer, Sac, SacConfig, SacError, TrainConfig, UpdateStats, WarmupActions};
 
 /// An extra reward term computed from a transition and the acting policy
 /// (e.g. the diversity discriminator, [`crate::DiversityHook`]), added to
@@ -60,6 +63,8 @@ pub struct Trainer {
     log: EpochLog,
     /// Demonstrations kept apart from online replay ([`Trainer::keep_demos`]).
     demos: Option<ReplayBuffer>,
+    /// The training episode an epoch ended in the middle of (`EpochEnd::Continue`).
+    pub(crate) open: Option<OpenEpisode>,
     /// Held while the trainer lives: one writer per run directory.
     _lock: crate::run_dir::RunLock,
 }
@@ -111,6 +116,7 @@ impl Trainer {
             log: EpochLog::new(out),
             out: out.to_path_buf(),
             demos: None,
+            open: None,
             _lock: lock,
         })
     }
@@ -288,6 +294,38 @@ impl Trainer {
         self.train.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(self.progress.episodes)
     }
 
+    /// Resets the training env for the next episode; under
+    /// `EpochEnd::Continue` it is recorded as open until it ends.
+    fn reset_episode(&mut self) -> Result<Vec<f32>, SacError> {
+        let seed = self.episode_seed();
+        let obs = self.env.reset(Some(seed));
+        check_obs(&obs, self.sac.obs_dim)?;
+        if self.train.epoch_end == EpochEnd::Continue {
+            self.open = Some(OpenEpisode::new(seed, self.progress.epoch));
+        }
+        Ok(obs)
+    }
+
+    /// Rebuilds the open episode of a restored checkpoint in the training
+    /// env; one that does not replay exactly ends there (said), and the run
+    /// goes on from a fresh episode.
+    pub(crate) fn reopen(&mut self, open: OpenEpisode) {
+        if self.train.epoch_end != EpochEnd::Continue {
+            return;
+        }
+        match open.replay_into(self.env.as_mut()) {
+            Ok(()) => self.open = Some(open),
+            Err(why) => {
+                eprintln!(
+                    "{}: the episode in progress at the checkpoint did not replay ({why}): it ends there, \
+                     and the run goes on from a fresh episode (no longer bit-identical to an uninterrupted run)",
+                    self.out.display()
+                );
+                self.progress.episodes += 1;
+            }
+        }
+    }
+
     /// One epoch: `steps_per_epoch` env steps with their updates, then evaluation.
     pub fn run_epoch(&mut self) -> Result<EpochRow, SacError> {
         let started = Instant::now();
@@ -296,10 +334,16 @@ impl Trainer {
         // Curricula key on the epoch, which a resumed run restores.
         self.env.begin_epoch(self.progress.epoch);
         self.eval_env.begin_epoch(self.progress.epoch);
-        let mut obs = self.env.reset(Some(self.episode_seed()));
-        check_obs(&obs, obs_dim)?;
+        let continuing = self.train.epoch_end == EpochEnd::Continue;
+        let (mut obs, mut ep_return) = match self.open.as_mut() {
+            Some(open) => {
+                open.epochs.push((open.steps(act_dim), self.progress.epoch));
+                (std::mem::take(&mut open.obs), open.ep_return)
+            }
+            None => (self.reset_episode()?, 0.0),
+        };
         let (mut action, mut env_action) = (vec![0.0f32; act_dim], vec![0.0f32; act_dim]);
-        let (mut ep_return, mut returns) = (0.0f64, Vec::new());
+        let mut returns = Vec::new();
         let mut term_sums: Vec<f64> = Vec::new();
         let mut stats_sum = (UpdateStats::default(), 0u64);
         let update_start = self.sac.updates;
@@ -313,6 +357,9 @@ impl Trainer {
             }
             scale_action(&action, space.low(), space.high(), &mut env_action);
             let st = self.env.step(&env_action);
+            if let Some(open) = &mut self.open {
+                open.actions.extend_from_slice(&env_action);
+            }
             let mut reward = st.reward;
             self.record_terms(&st.info.reward_terms, &mut term_sums);
             if let Some(h) = &mut self.hook
@@ -368,17 +415,23 @@ impl Trainer {
                 update_time += t.elapsed().as_secs_f64();
             }
             let last_step = step + 1 == self.train.steps_per_epoch;
-            if terminated || st.truncated || last_step {
+            if terminated || st.truncated || (last_step && !continuing) {
                 returns.push(ep_return);
                 ep_return = 0.0;
                 self.progress.episodes += 1;
+                self.open = None;
+                // One that ends on the epoch's last step restarts after the
+                // next begin_epoch, as with Truncate.
                 if !last_step {
-                    obs = self.env.reset(Some(self.episode_seed()));
-                    check_obs(&obs, obs_dim)?;
+                    obs = self.reset_episode()?;
                 }
             } else {
                 obs = st.obs;
             }
+        }
+        if let Some(open) = &mut self.open {
+            open.obs = obs;
+            open.ep_return = ep_return;
         }
         self.progress.epoch += 1;
         let eval = self.should_eval().then(|| self.evaluate_with_bias(self.train.eval_episodes));

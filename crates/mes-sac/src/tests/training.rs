@@ -7,17 +7,17 @@ use mes_nn::Module;
 
 use crate::{ActorKind, SacConfig, SacError, TrainConfig, Trainer, Variant};
 
-fn tmp(name: &str) -> PathBuf {
+pub(super) fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("mes-sac-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     dir
 }
 
-fn env() -> Box<dyn Env> {
+pub(super) fn env() -> Box<dyn Env> {
     Box::new(Pendulum::v1())
 }
 
-fn small(variant: Variant, actor: ActorKind) -> (SacConfig, TrainConfig) {
+pub(super) fn small(variant: Variant, actor: ActorKind) -> (SacConfig, TrainConfig) {
     let sac = SacConfig { variant, actor, hidden: vec![32, 32], batch_size: 64, ..SacConfig::default() };
     let train = TrainConfig {
         seed: 3,
@@ -30,12 +30,12 @@ fn small(variant: Variant, actor: ActorKind) -> (SacConfig, TrainConfig) {
     (sac, train)
 }
 
-fn trainer(cfg: &(SacConfig, TrainConfig), out: &Path) -> Trainer {
+pub(super) fn trainer(cfg: &(SacConfig, TrainConfig), out: &Path) -> Trainer {
     Trainer::new(cfg.0.clone(), cfg.1.clone(), env(), env(), out, String::new()).unwrap()
 }
 
 /// Every parameter, the temperature and the counters, as raw bits.
-fn fingerprint(t: &Trainer) -> Vec<u32> {
+pub(super) fn fingerprint(t: &Trainer) -> Vec<u32> {
     let s = t.sac();
     let mut bits: Vec<u32> = s.actor().params().iter().flat_map(|p| p.data().iter().map(|x| x.to_bits())).collect();
     for net in [&s.q1, &s.q2] {
