@@ -270,3 +270,49 @@ fn a_study_refuses_two_configs_of_one_name_and_trains_the_others() {
     assert!(base.join("out/tiny-s0/checkpoints/latest").exists());
     std::fs::remove_dir_all(&base).unwrap();
 }
+
+/// Item 7: an expert shipped from a run that checkpointed its replay
+/// buffer trains on with `--resume-from` (ship dropped the buffer but kept
+/// its counts, so every resume failed); one shipped before the fix is
+/// mended on adoption; a `--resume-from` that fails leaves no directory
+/// behind to block the retry.
+#[test]
+fn an_expert_from_a_run_with_its_buffer_trains_on_and_a_failed_adoption_leaves_nothing() {
+    use clap::Parser;
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        train: crate::train::TrainArgs,
+    }
+    let (run, expert, out) = (temp("replay-run"), temp("replay-expert"), temp("replay-out"));
+    let mut c = tiny();
+    c.train.checkpoint_replay = true;
+    train_run(&c, &run, false).unwrap();
+    ship(&run, &expert, false).unwrap();
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(expert.join("state.json")).unwrap()).unwrap();
+    assert!(state["replay"].is_null(), "the shipped state counts a buffer it does not hold: {state}");
+    let train_on = || {
+        let args = ["train", "--resume-from", expert.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        let args = args.into_iter().chain(["--epochs", "2", "--quiet", "--json"]);
+        crate::train::train(&Cli::try_parse_from(args).unwrap().train)
+    };
+    train_on().unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+    // As ship wrote it before: the counts of a buffer it left behind.
+    let mut old = state.clone();
+    old["replay"] = serde_json::json!([120, 120, 1000000]);
+    std::fs::write(expert.join("state.json"), old.to_string()).unwrap();
+    train_on().unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+    // A corrupt expert: refused, and nothing left where --out points.
+    let actor = std::fs::read(expert.join("actor.safetensors")).unwrap();
+    std::fs::write(expert.join("actor.safetensors"), &actor[..actor.len() / 2]).unwrap();
+    assert!(train_on().is_err());
+    assert!(!out.exists(), "the failed adoption left {}", out.display());
+    std::fs::write(expert.join("actor.safetensors"), &actor).unwrap();
+    train_on().unwrap();
+    for d in [run, expert, out] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}

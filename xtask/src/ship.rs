@@ -138,7 +138,7 @@ fn write_expert(
             copied.push(name.to_string());
         }
     }
-    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)?;
+    let state = shipped_state(&ck.join("state.json"), &dir.join("state.json"))?;
     let kind = state.get("actor_kind").and_then(|k| k.as_str()).unwrap_or("mlp").to_owned();
     let what = if kind == "mlp" { "expert" } else { "MES policy" };
     let (observation, use_lines) = match config.env.name.as_str() {
@@ -236,9 +236,26 @@ fn git_commit() -> Option<String> {
     out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
 }
 
+/// Copies a checkpoint's `state.json` from `from` to `to` without its
+/// replay buffer's counts: the buffer itself is never shipped, and counts
+/// without a file make every later resume fail (experts shipped before
+/// this held them). Returns the state.
+fn shipped_state(from: &Path, to: &Path) -> Result<serde_json::Value> {
+    let text = std::fs::read_to_string(from).with_context(|| format!("reading {}", from.display()))?;
+    let mut state: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("parsing {}", from.display()))?;
+    if state.get("replay").is_some_and(|r| !r.is_null()) {
+        state["replay"] = serde_json::Value::Null;
+        std::fs::write(to, serde_json::to_string_pretty(&state)? + "\n")
+            .with_context(|| format!("writing {}", to.display()))?;
+    }
+    Ok(state)
+}
+
 /// Makes `out` a run directory whose latest checkpoint is the shipped
-/// expert `dir`, for `train --resume-from`.
-pub fn adopt(dir: &Path, out: &Path) -> Result<()> {
+/// expert `dir`, for `train --resume-from`. Returns what it added to
+/// `out`, for [`unadopt`].
+pub fn adopt(dir: &Path, out: &Path) -> Result<Adopted> {
     let ck = resolve_checkpoint(dir)?;
     if out.join("checkpoints/latest").exists() {
         bail!("{} already holds a run; continue it with --resume {0}", out.display());
@@ -253,18 +270,63 @@ pub fn adopt(dir: &Path, out: &Path) -> Result<()> {
             dir.display()
         );
     }
+    let before = Adopted::before(out);
     mes_sac::run_dir::claim(out, "run", false)?;
-    let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck.join("state.json"))?)
-        .with_context(|| format!("parsing {}", ck.join("state.json").display()))?;
-    let epoch = state.get("epoch").and_then(|e| e.as_u64()).unwrap_or(0);
-    let name = format!("epoch-{epoch:06}");
-    let target = out.join("checkpoints").join(&name);
-    std::fs::create_dir_all(&target).with_context(|| format!("creating {}", target.display()))?;
-    for name in checkpoint_files(&ck)? {
-        let from = ck.join(&name);
-        std::fs::copy(&from, target.join(&name)).with_context(|| format!("copying {}", from.display()))?;
+    let copied = (|| -> Result<()> {
+        let state = ck.join("state.json");
+        let state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&state)?)
+            .with_context(|| format!("parsing {}", state.display()))?;
+        let epoch = state.get("epoch").and_then(|e| e.as_u64()).unwrap_or(0);
+        let name = format!("epoch-{epoch:06}");
+        let target = out.join("checkpoints").join(&name);
+        std::fs::create_dir_all(&target).with_context(|| format!("creating {}", target.display()))?;
+        for name in checkpoint_files(&ck)? {
+            let from = ck.join(&name);
+            std::fs::copy(&from, target.join(&name)).with_context(|| format!("copying {}", from.display()))?;
+        }
+        shipped_state(&ck.join("state.json"), &target.join("state.json"))?;
+        std::fs::copy(ck.join("config.toml"), out.join("config.toml"))?;
+        std::fs::write(out.join("checkpoints/latest"), name)?;
+        Ok(())
+    })();
+    match copied {
+        Ok(()) => Ok(before),
+        Err(e) => {
+            unadopt(out, &before);
+            Err(e)
+        }
     }
-    std::fs::copy(ck.join("config.toml"), out.join("config.toml"))?;
-    std::fs::write(out.join("checkpoints/latest"), name)?;
-    Ok(())
+}
+
+/// What `out` held before [`adopt`] wrote into it.
+#[derive(Debug)]
+pub struct Adopted {
+    /// `None`: `out` did not exist.
+    entries: Option<Vec<std::ffi::OsString>>,
+}
+
+impl Adopted {
+    fn before(out: &Path) -> Self {
+        let entries = std::fs::read_dir(out).ok().map(|d| d.flatten().map(|e| e.file_name()).collect());
+        Self { entries }
+    }
+}
+
+/// Removes what [`adopt`] added to `out` (all of it if it made `out`), so
+/// a `--resume-from` that failed before training leaves nothing that
+/// blocks the retry.
+pub fn unadopt(out: &Path, before: &Adopted) {
+    match &before.entries {
+        None => {
+            let _ = std::fs::remove_dir_all(out);
+        }
+        Some(kept) => {
+            for e in std::fs::read_dir(out).into_iter().flatten().flatten() {
+                if !kept.contains(&e.file_name()) {
+                    let p = e.path();
+                    let _ = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+                }
+            }
+        }
+    }
 }

@@ -50,14 +50,23 @@ pub struct TrainArgs {
 }
 
 pub fn train(args: &TrainArgs) -> Result<()> {
-    let adopted = match (&args.resume_from, &args.out) {
-        (Some(from), Some(out)) => {
-            crate::ship::adopt(from, out)?;
-            Some(out.clone())
-        }
-        _ => None,
+    let (adopted, before) = match (&args.resume_from, &args.out) {
+        (Some(from), Some(out)) => (Some(out.clone()), Some(crate::ship::adopt(from, out)?)),
+        _ => (None, None),
     };
-    let (config, out, resume) = match adopted.as_ref().or(args.resume.as_ref()) {
+    let result = train_in(args, adopted.as_ref());
+    // A --resume-from that fails before its first epoch leaves nothing
+    // behind: the directory would block the retry.
+    if let (Err(_), Some(out), Some(before)) = (&result, &adopted, &before)
+        && !out.join("log.csv").exists()
+    {
+        crate::ship::unadopt(out, before);
+    }
+    result
+}
+
+fn train_in(args: &TrainArgs, adopted: Option<&PathBuf>) -> Result<()> {
+    let (config, out, resume) = match adopted.or(args.resume.as_ref()) {
         Some(dir) => {
             let path = dir.join("config.toml");
             let mut config = RunConfig::load(&path)?;

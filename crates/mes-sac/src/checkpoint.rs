@@ -261,6 +261,18 @@ pub(crate) fn restore(t: &mut Trainer, dir: &Path) -> Result<(), SacError> {
     let ck = dir.join(name.trim());
     let state_path = ck.join("state.json");
     let state: State = serde_json::from_slice(&read(&state_path)?).map_err(|e| bad(&state_path, e.to_string()))?;
+    // A stage 2 trained with the diversity term resumed without its hook
+    // would train on without the discriminator, and the next save's sweep
+    // would delete the only checkpoint holding it.
+    let disc = ck.join(crate::discriminator::FILE);
+    if t.hook.is_none() && disc.exists() {
+        return Err(bad(
+            &disc,
+            "this run was trained with a diversity discriminator ([stage2.diversity]) and this trainer has none: \
+             resuming would go on without it; resume the run with the pipeline that made it \
+             (`cargo xtask pipeline --config CONFIG --out DIR`)",
+        ));
+    }
     if state.epoch_end.is_none() && t.train.epoch_end == EpochEnd::Continue {
         return Err(bad(
             &state_path,

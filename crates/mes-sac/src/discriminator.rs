@@ -22,6 +22,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::config_error;
 use crate::{PolicyNet, RewardHook, SacError};
 
+/// The file of a checkpoint that holds the discriminator.
+pub(crate) const FILE: &str = "discriminator.safetensors";
+
 /// Settings of the diversity term (`[stage2.diversity]` of a pipeline).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -211,13 +214,13 @@ impl Discriminator {
         }
         let step = s.step.to_string();
         let bytes = mes_nn::tensors_to_bytes(&tensors, &[("adam_step", step.as_str())])?;
-        mes_nn::write_atomic(&dir.join("discriminator.safetensors"), &bytes)?;
+        mes_nn::write_atomic(&dir.join(FILE), &bytes)?;
         Ok(())
     }
 
     /// Reads what [`Discriminator::save`] wrote; shapes must match.
     pub fn restore(&mut self, dir: &Path) -> Result<(), SacError> {
-        let path = dir.join("discriminator.safetensors");
+        let path = dir.join(FILE);
         let bytes = std::fs::read(&path).map_err(|source| SacError::Io { path: path.clone(), source })?;
         let mut file = mes_nn::tensors_from_bytes(&bytes, &path)?;
         for (name, t) in self.net.param_names().into_iter().zip(self.net.params_mut()) {

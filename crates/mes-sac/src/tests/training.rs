@@ -174,3 +174,35 @@ fn bad_configs_name_the_field_and_value() {
     let parsed: SacConfig = toml::from_str("variant = \"twin_q\"\n[actor]\nkind = \"mela\"\nexperts = 2\n").unwrap();
     assert_eq!(parsed.actor, ActorKind::Mela { experts: 2 });
 }
+
+/// A run trained with the diversity discriminator is not resumed without
+/// it (issue 26, item 4): refused before any work, its checkpoint kept.
+#[test]
+fn a_run_with_a_discriminator_resumes_only_with_its_hook() {
+    use crate::{Discriminator, DiscriminatorConfig, DiversityHook};
+    let (sac, train) = small(Variant::TwinQ, ActorKind::Mela { experts: 2 });
+    let train = TrainConfig { epochs: 1, steps_per_epoch: 150, ..train };
+    let hook = || {
+        let disc =
+            Discriminator::new(DiscriminatorConfig { hidden: vec![8], ..DiscriminatorConfig::default() }, 2, 2, 7)
+                .unwrap();
+        Box::new(DiversityHook::new(disc, vec![0, 1]).unwrap())
+    };
+    let dir = tmp("with-discriminator");
+    let mut t = Trainer::new(sac.clone(), train.clone(), env(), env(), &dir, String::new()).unwrap();
+    t.set_reward_hook(hook());
+    t.run().unwrap();
+    drop(t);
+    let ck = dir.join("checkpoints/epoch-000001");
+    assert!(ck.join("discriminator.safetensors").exists());
+    let more = TrainConfig { epochs: 2, ..train };
+    let err = Trainer::resume(sac.clone(), more.clone(), env(), env(), &dir, String::new()).unwrap_err().to_string();
+    assert!(err.contains("discriminator") && err.contains("pipeline"), "{err}");
+    assert!(ck.join("discriminator.safetensors").exists(), "the refused resume swept the checkpoint");
+    let mut t = Trainer::new(sac, more, env(), env(), &dir, String::new()).unwrap();
+    t.set_reward_hook(hook());
+    t.restore().unwrap();
+    t.run().unwrap();
+    assert_eq!(t.epoch(), 2);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
