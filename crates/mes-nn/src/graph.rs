@@ -121,6 +121,11 @@ impl<'a, T: Scalar> Graph<'a, T> {
         keep_of(&self.values, &self.ops, v)
     }
 
+    /// The op that made a node.
+    pub(crate) fn op(&self, v: Var) -> &Op<T> {
+        &self.ops[v.0]
+    }
+
     /// The value of a node.
     pub fn value(&self, v: Var) -> &Tensor<T> {
         &self.values[v.0]

@@ -151,9 +151,9 @@ fn bytes_of(t: &Tensor<f32>) -> Vec<u8> {
 
 /// The file contents for `net`, with `extra` metadata entries added.
 pub fn save_bytes<N: Persist>(net: &N, extra: &[(&str, &str)]) -> Result<Vec<u8>, NnError> {
-    let names = net.param_names();
+    let names: Vec<String> = net.param_names().into_iter().chain(net.buffer_names()).collect();
     let buffers: Vec<(Vec<u8>, Vec<usize>)> =
-        net.params().iter().map(|t| (bytes_of(t), vec![t.rows(), t.cols()])).collect();
+        net.params().iter().chain(&net.buffers()).map(|t| (bytes_of(t), vec![t.rows(), t.cols()])).collect();
     let views = names
         .iter()
         .zip(&buffers)
@@ -352,13 +352,13 @@ fn parse<'b>(bytes: &'b [u8], path: &Path) -> Result<SafeTensors<'b>, NnError> {
 }
 
 fn fill<M: Module<f32>>(net: &mut M, file: &SafeTensors<'_>, path: &Path) -> Result<(), NnError> {
-    let names = net.param_names();
+    let names: Vec<String> = net.param_names().into_iter().chain(net.buffer_names()).collect();
     let mut in_file = file.names();
     in_file.sort_unstable();
     if let Some(extra) = in_file.into_iter().find(|n| !names.iter().any(|m| m == n)) {
         return Err(NnError::Metadata { path: path.into(), message: format!("unexpected tensor `{extra}`") });
     }
-    for (name, param) in names.iter().zip(net.params_mut()) {
+    for (name, param) in names.iter().zip(net.state_mut()) {
         let view = file.tensor(name).map_err(|_| NnError::MissingTensor { path: path.into(), name: name.clone() })?;
         let expected = vec![param.rows(), param.cols()];
         if view.shape() != expected.as_slice() {

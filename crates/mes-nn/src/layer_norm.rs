@@ -1,5 +1,6 @@
 //! A layer norm's parameters: a gain and an offset per unit (see
-//! `ops/norm.rs` for the op and its gradient).
+//! `ops/norm.rs` for the op and its gradient); a batch renorm's gain and
+//! offset are the same pair.
 
 use serde::{Deserialize, Serialize};
 
@@ -9,13 +10,18 @@ use crate::{Scalar, Tensor};
 
 /// Normalisation between a hidden layer's linear map and its activation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 pub enum Norm {
     /// None: the paper's networks.
     #[default]
     None,
     /// [`LayerNorm`] after every hidden layer (RLPD, DroQ), beyond the paper.
     Layer,
+    /// Batch renormalisation after every hidden layer (CrossQ's critics),
+    /// beyond the paper: the gain and offset are a [`LayerNorm`]'s, the
+    /// running statistics a [`crate::RunningStats`]. The tape's forward is
+    /// evaluation mode; [`crate::Mlp::forward_train`] is training mode.
+    BatchRenorm,
 }
 
 impl Norm {

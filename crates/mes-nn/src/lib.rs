@@ -43,6 +43,7 @@
 
 mod adam;
 mod augment;
+mod batch_renorm;
 mod behaviour;
 mod bf16;
 mod error;
@@ -66,6 +67,7 @@ mod tensor;
 
 pub use adam::{Adam, AdamConfig, AdamState};
 pub use augment::AugmentSpec;
+pub use batch_renorm::RunningStats;
 pub use behaviour::{BehaviourNet, GateWorkspace, MultiExpertConfig};
 pub use bf16::{BF16_PATH_VAR, Bf16Path, MIN_DIM as BF16_MIN_DIM, Precision, bf16_path, precision, with_precision};
 pub use error::NnError;
@@ -83,6 +85,7 @@ pub use mela::{MelaNet, MelaWorkspace};
 pub use mlp::{Activation, Mlp, MlpConfig, MlpWorkspace};
 pub use module::{Module, Network, polyak_update};
 pub use moe::{MoeBlend, MoeNet, MoeWorkspace};
+pub use ops::batch_renorm::{BATCH_RENORM_EPS, Running};
 pub use ops::norm::LAYER_NORM_EPS;
 pub use pool::TensorPool;
 pub use scalar::Scalar;

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::graph::{Graph, Var};
 use crate::init::Rng;
 use crate::kernels::gemv_acc;
-use crate::{LayerNorm, Linear, Module, Network, NnError, Norm, Scalar, Tensor, TensorPool};
+use crate::{LayerNorm, Linear, Module, Network, NnError, Norm, RunningStats, Scalar, Tensor, TensorPool};
 
 /// Element-wise activation of a layer.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -101,12 +101,25 @@ pub struct Mlp<T = f32> {
     config: MlpConfig,
     layers: Vec<Linear<T>>,
     norms: Vec<LayerNorm<T>>,
+    /// A batch renorm's running statistics per hidden layer (else empty).
+    running: Vec<RunningStats<T>>,
+}
+
+fn hidden_widths(config: &MlpConfig) -> &[usize] {
+    &config.sizes[1..config.sizes.len() - 1]
 }
 
 fn norms_for<T: Scalar>(config: &MlpConfig) -> Vec<LayerNorm<T>> {
     match config.norm {
         Norm::None => Vec::new(),
-        Norm::Layer => config.sizes[1..config.sizes.len() - 1].iter().map(|&w| LayerNorm::new(w)).collect(),
+        Norm::Layer | Norm::BatchRenorm => hidden_widths(config).iter().map(|&w| LayerNorm::new(w)).collect(),
+    }
+}
+
+fn running_for<T: Scalar>(config: &MlpConfig) -> Vec<RunningStats<T>> {
+    match config.norm {
+        Norm::BatchRenorm => hidden_widths(config).iter().map(|&w| RunningStats::new(w)).collect(),
+        Norm::None | Norm::Layer => Vec::new(),
     }
 }
 
@@ -116,21 +129,77 @@ impl<T: Scalar> Mlp<T> {
     pub fn new(config: MlpConfig, rng: &mut Rng) -> Result<Self, NnError> {
         config.validate()?;
         let layers = config.sizes.windows(2).map(|w| Linear::new(w[0], w[1], rng)).collect();
-        let norms = norms_for(&config);
-        Ok(Self { config, layers, norms })
+        let (norms, running) = (norms_for(&config), running_for(&config));
+        Ok(Self { config, layers, norms, running })
     }
 
     /// An all-zero network of this shape (norms at gain 1, offset 0).
     pub fn zeros(config: MlpConfig) -> Result<Self, NnError> {
         config.validate()?;
         let layers = config.sizes.windows(2).map(|w| Linear::zeros(w[0], w[1])).collect();
-        let norms = norms_for(&config);
-        Ok(Self { config, layers, norms })
+        let (norms, running) = (norms_for(&config), running_for(&config));
+        Ok(Self { config, layers, norms, running })
     }
 
-    /// The layer norms of the hidden layers (empty without [`Norm::Layer`]).
+    /// The gains and offsets of the hidden layers' norms (empty without a
+    /// norm).
     pub fn norms(&self) -> &[LayerNorm<T>] {
         &self.norms
+    }
+
+    /// The running statistics of a batch-renormed net's hidden layers.
+    pub fn running_stats(&self) -> &[RunningStats<T>] {
+        &self.running
+    }
+
+    pub fn running_stats_mut(&mut self) -> &mut [RunningStats<T>] {
+        &mut self.running
+    }
+
+    /// Training mode of a batch-renormed net ([`Norm::BatchRenorm`]): the
+    /// batch statistics normalise each hidden layer (renormalised towards
+    /// the running ones when `correct`). Returns the output and each norm's
+    /// node, for [`Mlp::absorb_batch_stats`]. Any other net: its forward.
+    pub fn forward_train(&self, g: &mut Graph<'_, T>, params: &[Var], x: Var, correct: bool) -> (Var, Vec<Var>) {
+        if self.config.norm != Norm::BatchRenorm {
+            return (self.forward(g, params, x), Vec::new());
+        }
+        let mut h = x;
+        let mut nodes = Vec::with_capacity(self.running.len());
+        for l in 0..self.layers.len() {
+            let z = Linear::forward(g, params[2 * l], params[2 * l + 1], h);
+            let z = match self.norm_vars(params, l) {
+                Some((gain, offset)) => {
+                    let n = g.batch_renorm_train(z, gain, offset, self.running[l].view(), correct);
+                    nodes.push(n);
+                    n
+                }
+                None => z,
+            };
+            h = self.activation(l).apply_graph(g, z);
+        }
+        (h, nodes)
+    }
+
+    /// The batch mean and variance of each norm node of a
+    /// [`Mlp::forward_train`], copied out (the tape borrows the net).
+    pub fn batch_stats(g: &Graph<'_, T>, nodes: &[Var]) -> Vec<(Vec<T>, Vec<T>)> {
+        nodes
+            .iter()
+            .map(|&n| {
+                let (mean, var) = g.batch_stats(n).expect("a batch_renorm_train node");
+                (mean.to_vec(), var.to_vec())
+            })
+            .collect()
+    }
+
+    /// Folds [`Mlp::batch_stats`] into the running statistics:
+    /// `running += momentum (batch - running)`.
+    pub fn absorb_batch_stats(&mut self, stats: &[(Vec<T>, Vec<T>)], momentum: T) {
+        assert_eq!(stats.len(), self.running.len(), "absorb_batch_stats: one entry per normed layer");
+        for (r, (mean, var)) in self.running.iter_mut().zip(stats) {
+            r.absorb(mean, var, momentum);
+        }
     }
 
     pub fn norms_mut(&mut self) -> &mut [LayerNorm<T>] {
@@ -141,9 +210,10 @@ impl<T: Scalar> Mlp<T> {
     /// normed hidden layer) and its activation. `params` are the whole
     /// network's vars.
     pub fn after_linear(&self, g: &mut Graph<'_, T>, params: &[Var], l: usize, z: Var) -> Var {
-        let z = match self.norm_vars(params, l) {
-            Some((gain, offset)) => LayerNorm::forward(g, gain, offset, z),
-            None => z,
+        let z = match (self.norm_vars(params, l), self.config.norm) {
+            (Some((gain, offset)), Norm::BatchRenorm) => g.batch_renorm_eval(z, gain, offset, self.running[l].view()),
+            (Some((gain, offset)), _) => LayerNorm::forward(g, gain, offset, z),
+            (None, _) => z,
         };
         self.activation(l).apply_graph(g, z)
     }
@@ -166,8 +236,8 @@ impl<T: Scalar> Mlp<T> {
         if !fits {
             return Err(NnError::Shape(format!("layers do not match sizes {:?}", config.sizes)));
         }
-        let norms = norms_for(&config);
-        Ok(Self { config, layers, norms })
+        let (norms, running) = (norms_for(&config), running_for(&config));
+        Ok(Self { config, layers, norms, running })
     }
 
     pub fn config(&self) -> &MlpConfig {
@@ -191,7 +261,8 @@ impl<T: Scalar> Mlp<T> {
     pub fn cast<U: Scalar>(&self) -> Mlp<U> {
         let layers = self.layers.iter().map(|l| Linear { weight: l.weight.cast(), bias: l.bias.cast() }).collect();
         let norms = self.norms.iter().map(|n| LayerNorm { gain: n.gain.cast(), offset: n.offset.cast() }).collect();
-        Mlp { config: self.config.clone(), layers, norms }
+        let running = self.running.iter().map(|r| RunningStats { mean: r.mean.cast(), var: r.var.cast() }).collect();
+        Mlp { config: self.config.clone(), layers, norms, running }
     }
 }
 
@@ -210,6 +281,23 @@ impl<T: Scalar> Module<T> for Mlp<T> {
         let linear = (0..self.layers.len()).flat_map(|l| [format!("layers.{l}.weight"), format!("layers.{l}.bias")]);
         let norms = (0..self.norms.len()).flat_map(|l| [format!("norms.{l}.weight"), format!("norms.{l}.bias")]);
         linear.chain(norms).collect()
+    }
+
+    fn buffers(&self) -> Vec<&Tensor<T>> {
+        self.running.iter().flat_map(|r| [&r.mean, &r.var]).collect()
+    }
+
+    fn buffer_names(&self) -> Vec<String> {
+        (0..self.running.len())
+            .flat_map(|l| [format!("norms.{l}.running_mean"), format!("norms.{l}.running_var")])
+            .collect()
+    }
+
+    fn state_mut(&mut self) -> Vec<&mut Tensor<T>> {
+        let linear = self.layers.iter_mut().flat_map(|l| [&mut l.weight, &mut l.bias]);
+        let norms = self.norms.iter_mut().flat_map(|n| [&mut n.gain, &mut n.offset]);
+        let running = self.running.iter_mut().flat_map(|r| [&mut r.mean, &mut r.var]);
+        linear.chain(norms).chain(running).collect()
     }
 }
 
@@ -278,8 +366,10 @@ impl Mlp<f32> {
             let y = &mut b[..n];
             y.copy_from_slice(layer.bias.data());
             gemv_acc(y, &a[..width], layer.weight.data(), 1.0);
-            if let Some(norm) = self.norms.get(l) {
-                norm.apply_in_place(y, c);
+            match (self.norms.get(l), self.running.get(l)) {
+                (Some(norm), Some(run)) => run.apply_in_place(norm.gain.data(), norm.offset.data(), y),
+                (Some(norm), None) => norm.apply_in_place(y, c),
+                _ => {}
             }
             self.activation(l).apply_in_place(y);
             std::mem::swap(a, b);
@@ -298,9 +388,13 @@ impl Mlp<f32> {
         for (l, layer) in self.layers.iter().enumerate() {
             let mut y = layer.bias.data().to_vec();
             gemv_acc(&mut y, &h, layer.weight.data(), 1.0);
-            if let Some(norm) = self.norms.get(l) {
-                let mut scratch = vec![0.0; y.len()];
-                norm.apply_in_place(&mut y, &mut scratch);
+            match (self.norms.get(l), self.running.get(l)) {
+                (Some(norm), Some(run)) => run.apply_in_place(norm.gain.data(), norm.offset.data(), &mut y),
+                (Some(norm), None) => {
+                    let mut scratch = vec![0.0; y.len()];
+                    norm.apply_in_place(&mut y, &mut scratch);
+                }
+                _ => {}
             }
             self.activation(l).apply_in_place(&mut y);
             all.extend_from_slice(&y);

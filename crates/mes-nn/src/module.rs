@@ -14,6 +14,19 @@ pub trait Module<T: Scalar> {
     /// File names of the parameters, e.g. `expert.0.layers.1.weight`.
     fn param_names(&self) -> Vec<String>;
 
+    /// State that is saved with the parameters but never trained (a batch
+    /// renorm's running statistics), with its file names; none by default.
+    fn buffers(&self) -> Vec<&Tensor<T>> {
+        Vec::new()
+    }
+    fn buffer_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    /// The parameters, then the buffers: what a file holds, in its order.
+    fn state_mut(&mut self) -> Vec<&mut Tensor<T>> {
+        self.params_mut()
+    }
+
     /// Total number of scalars.
     fn num_params(&self) -> usize {
         self.params().iter().map(|p| p.len()).sum()

@@ -7,6 +7,7 @@ use mes_nn::{
 };
 use rand_distr::{Distribution, StandardNormal};
 
+mod crossq;
 mod split;
 mod tapes;
 mod twin_q;
@@ -61,7 +62,8 @@ impl Default for UpdateTrace {
 }
 
 /// Networks of SAC. Invariant: `v`/`v_target` exist iff the variant is
-/// `ValueNet`; `q1_target`/`q2_target` iff it is `TwinQ`.
+/// `ValueNet`; `q1_target`/`q2_target` iff it is `TwinQ` (`CrossQ` has neither:
+/// its critics are batch-renormed and bootstrap from themselves).
 #[derive(Clone, Debug)]
 pub struct Sac {
     pub(crate) config: SacConfig,
@@ -109,7 +111,8 @@ fn mlp_config(config: &SacConfig, input: usize, output: usize) -> MlpConfig {
     let mut sizes = vec![input];
     sizes.extend(&config.hidden);
     sizes.push(output);
-    MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity, norm: config.critic_norm }
+    let norm = if config.variant == Variant::CrossQ { mes_nn::Norm::BatchRenorm } else { config.critic_norm };
+    MlpConfig { sizes, hidden: Activation::Relu, output: Activation::Identity, norm }
 }
 
 fn normal(rows: usize, cols: usize, rng: &mut Rng) -> Tensor {
@@ -146,7 +149,7 @@ impl Sac {
                 let v = Mlp::new(mlp_config(&config, obs_dim, 1), rng)?;
                 Some((v.clone(), v))
             }
-            Variant::TwinQ => None,
+            Variant::TwinQ | Variant::CrossQ => None,
         };
         let q_targets = (config.variant == Variant::TwinQ).then(|| (q1.clone(), q2.clone()));
         let adam = AdamConfig { lr: config.lr, max_grad_norm: config.max_grad_norm, ..AdamConfig::default() };
@@ -497,6 +500,11 @@ impl Sac {
                 let record = trace.as_deref_mut().map(|t| &mut t.value_grads);
                 value_step(&mut self.pool, (v, v_opt), &batch.obs, &out.soft_v, update, record)?
             };
+        } else if self.config.variant == Variant::CrossQ {
+            let next_args = PolicyArgs { eps: eps_next, ..args };
+            stats.q_loss = self.crossq_critic_step(batch, next_args, trace.as_deref_mut())?;
+            // The stepped critics in evaluation mode (the policy loss's forward).
+            self.actor_step(batch, args, frozen, &mut stats, trace.as_deref_mut())?;
         } else if parallel {
             self.twin_q_on_two_lanes(batch, (args, eps_next), frozen, &mut stats)?;
         } else {
@@ -510,16 +518,7 @@ impl Sac {
             }
             let critic = critic_grads(&mut self.pool, (&self.q1, &self.q2), batch, &y);
             stats.q_loss = self.critic_apply(critic, Home::Main, trace.as_deref_mut())?;
-            let mut out = policy_grads(&mut self.pool, &self.actor, (&self.q1, &self.q2), batch, args)?;
-            stats.pi_loss = out.record(&mut stats);
-            if !frozen {
-                self.expert_gradients(&mut out.grads);
-                if let Some(t) = trace.as_deref_mut() {
-                    t.actor_grads.clone_from(&out.grads);
-                }
-                self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
-            }
-            give_back(&mut self.pool, out.grads);
+            self.actor_step(batch, args, frozen, &mut stats, trace.as_deref_mut())?;
         }
 
         // Temperature (eq. 4): d/d log(alpha) of -log(alpha) (log pi + H) is -(log pi + H).
@@ -541,6 +540,29 @@ impl Sac {
         }
         self.updates += 1;
         Ok(stats)
+    }
+
+    /// The policy loss on the current critics and, unless frozen, the
+    /// actor's step (one tape, the main pool).
+    fn actor_step(
+        &mut self,
+        batch: &Batch,
+        args: PolicyArgs<'_>,
+        frozen: bool,
+        stats: &mut UpdateStats,
+        trace: Option<&mut UpdateTrace>,
+    ) -> Result<(), SacError> {
+        let mut out = policy_grads(&mut self.pool, &self.actor, (&self.q1, &self.q2), batch, args)?;
+        stats.pi_loss = out.record(stats);
+        if !frozen {
+            self.expert_gradients(&mut out.grads);
+            if let Some(t) = trace {
+                t.actor_grads.clone_from(&out.grads);
+            }
+            self.actor_opt.step(self.actor.params_mut(), &out.grads)?;
+        }
+        give_back(&mut self.pool, out.grads);
+        Ok(())
     }
 
     /// Steps both critics with their gradients, then returns the gradient
@@ -596,5 +618,7 @@ fn give_back(pool: &mut TensorPool, grads: Vec<Tensor>) {
     }
 }
 
+#[cfg(test)]
+mod crossq_tests;
 #[cfg(test)]
 mod tests;

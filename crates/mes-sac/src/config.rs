@@ -20,6 +20,11 @@ pub enum Variant {
     ValueNet,
     /// stable-baselines3 / CleanRL: no V; twin target Q networks, Polyak-averaged.
     TwinQ,
+    /// CrossQ (Bhatt et al., ICLR 2024), beyond the paper: twin critics with
+    /// batch renormalisation after each hidden layer, no target networks,
+    /// `(s, a)` and `(s', a')` in one joint batch (`agent/crossq.rs`).
+    #[serde(rename = "crossq")]
+    CrossQ,
 }
 
 /// The actor's network kind; critics are always plain MLPs.
@@ -118,6 +123,24 @@ pub struct SacConfig {
     /// actors stay plain MLPs (MELA and MoE blend them).
     #[serde(skip_serializing_if = "Norm::is_none")]
     pub critic_norm: Norm,
+    /// `variant = "crossq"`: critic updates in plain batch-norm mode before
+    /// the renorm correction towards the running statistics starts
+    /// (sb3-contrib's 100 000).
+    #[serde(skip_serializing_if = "is_default_renorm_warmup")]
+    pub renorm_warmup_updates: u64,
+    /// `variant = "crossq"`: `running += momentum (batch - running)` per
+    /// update (sb3-contrib's 0.01, PyTorch's convention).
+    #[serde(skip_serializing_if = "is_default_renorm_momentum")]
+    pub renorm_momentum: f64,
+}
+
+// Left out of files at their defaults, so configs written before CrossQ read alike.
+fn is_default_renorm_warmup(v: &u64) -> bool {
+    *v == 100_000
+}
+
+fn is_default_renorm_momentum(v: &f64) -> bool {
+    *v == 0.01
 }
 
 /// The actions that fill the replay buffer before learning starts.
@@ -159,6 +182,8 @@ impl Default for SacConfig {
             expert_anchor: 0.0,
             precision: Precision::native(),
             critic_norm: Norm::None,
+            renorm_warmup_updates: 100_000,
+            renorm_momentum: 0.01,
         }
     }
 }
@@ -174,6 +199,16 @@ impl SacConfig {
         }
         if self.batch_size == 0 {
             return Err(config_error("sac.batch_size", 0, "must be positive"));
+        }
+        if self.variant == Variant::CrossQ && !self.critic_norm.is_none() {
+            return Err(config_error(
+                "sac.critic_norm",
+                format!("{:?}", self.critic_norm).to_lowercase(),
+                "variant = \"crossq\" batch-renorms its critics itself; leave critic_norm unset",
+            ));
+        }
+        if !(self.renorm_momentum > 0.0 && self.renorm_momentum <= 1.0) {
+            return Err(config_error("sac.renorm_momentum", self.renorm_momentum, "must be in (0, 1]"));
         }
         if self.buffer_size < self.batch_size {
             return Err(config_error("sac.buffer_size", self.buffer_size, "must hold at least one batch"));

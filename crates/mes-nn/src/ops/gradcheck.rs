@@ -209,6 +209,30 @@ fn layer_norm() {
     });
 }
 
+/// Batch renormalisation in its three forms: batch statistics (the warm-up,
+/// plain batch norm), the renorm correction (with running statistics that
+/// clamp `r` and `d` at their bounds, where they are constants as the
+/// backward takes them) and evaluation mode (running statistics).
+#[test]
+fn batch_renorm() {
+    use crate::ops::batch_renorm::Running;
+    let ins = || vec![rand(5, 4, -2.0, 2.0, 45), rand(1, 4, 0.5, 1.5, 46), rand(1, 4, -0.5, 0.5, 47)];
+    let (mean, var) = ([0.1, -0.2, 0.3, 0.0], [0.5, 2.0, 1.0, 0.8]);
+    let near = Running { mean: &mean, var: &var };
+    check("batch_renorm_train", ins(), &|g, v| g.batch_renorm_train(v[0], v[1], v[2], near, false));
+    // sigma 100 x the batch's and means 1000 sigma away: r = 1/3, d = +-5.
+    let (far_mean, far_var) = ([-1e3, 1e3, -1e3, 1e3], [1e4, 1e4, 1e4, 1e4]);
+    let far = Running { mean: &far_mean, var: &far_var };
+    check("batch_renorm_train corrected", ins(), &|g, v| g.batch_renorm_train(v[0], v[1], v[2], far, true));
+    check("batch_renorm_eval", ins(), &|g, v| g.batch_renorm_eval(v[0], v[1], v[2], near));
+    check("linear -> batch_renorm -> relu", vec![rand(6, 3, -1.0, 1.0, 48), rand(3, 4, -1.0, 1.0, 49)], &|g, v| {
+        let z = g.matmul(v[0], v[1]);
+        let (gain, offset) = (g.input(Tensor::full(1, 4, 1.2)), g.input(Tensor::full(1, 4, 0.1)));
+        let n = g.batch_renorm_train(z, gain, offset, near, false);
+        g.tanh(n)
+    });
+}
+
 #[test]
 fn minimum() {
     check("minimum", vec![away_from_zero(3, 4, 20), away_from_zero(3, 4, 21)], &|g, v| g.minimum(v[0], v[1]));

@@ -2,6 +2,7 @@
 //! their backward rules. Shape mismatches are programming errors and panic
 //! with both shapes; data (observations, files) is validated at the edges.
 
+pub mod batch_renorm;
 mod binary;
 mod columns;
 mod matmul;
@@ -26,6 +27,8 @@ pub(crate) enum Op<T> {
     Linear(Var, Var, Var),
     LinearRelu(Var, Var, Var),
     LayerNorm(Var, Var, Var),
+    /// `(x, gain, offset)` and what the forward normalised with.
+    BatchRenorm(Var, Var, Var, Box<batch_renorm::RenormCache<T>>),
     Binary(binary::BinaryKind, Var, Var),
     Min(Var, Var),
     Unary(unary::UnaryKind<T>, Var),
@@ -49,7 +52,7 @@ impl<T: Scalar> Op<T> {
                 f(*a);
                 f(*b);
             }
-            Op::Linear(x, w, b) | Op::LinearRelu(x, w, b) | Op::LayerNorm(x, w, b) => {
+            Op::Linear(x, w, b) | Op::LinearRelu(x, w, b) | Op::LayerNorm(x, w, b) | Op::BatchRenorm(x, w, b, _) => {
                 f(*x);
                 f(*w);
                 f(*b);
@@ -79,6 +82,7 @@ impl<T: Scalar> Op<T> {
             Op::Linear(x, w, b) => matmul::backward_linear(*x, *w, *b, g, bp),
             Op::LinearRelu(x, w, b) => matmul::backward_linear_relu((*x, *w, *b), out, g, bp),
             Op::LayerNorm(x, gain, offset) => norm::backward((*x, *gain, *offset), g, bp),
+            Op::BatchRenorm(x, gain, offset, c) => batch_renorm::backward((*x, *gain, *offset), c, g, bp),
             Op::Binary(kind, a, b) => binary::backward(*kind, *a, *b, g, bp),
             Op::Min(a, b) => binary::backward_min(*a, *b, g, bp),
             Op::Unary(kind, a) => unary::backward(kind, *a, out, g, bp),

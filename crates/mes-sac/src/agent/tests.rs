@@ -8,11 +8,11 @@ use super::Sac;
 use crate::{Batch, SacConfig, Variant};
 
 /// The bench's sizes: observation 48, action 12, 256x256 networks, batch 256.
-const OBS: usize = 48;
-const ACT: usize = 12;
+pub(super) const OBS: usize = 48;
+pub(super) const ACT: usize = 12;
 const BATCH: usize = 256;
 
-fn batch(joint_pos: usize) -> Batch {
+pub(super) fn batch(joint_pos: usize) -> Batch {
     let mut rng = seeded_rng(1);
     Batch {
         obs: uniform(BATCH, OBS, -1.0, 1.0, &mut rng),
@@ -25,7 +25,7 @@ fn batch(joint_pos: usize) -> Batch {
 }
 
 /// Every parameter and optimiser moment of the agent, as bits.
-fn fingerprint(sac: &Sac) -> Vec<u32> {
+pub(super) fn fingerprint(sac: &Sac) -> Vec<u32> {
     let mut nets: Vec<&Tensor> = sac.actor.params();
     nets.extend(sac.q1.params());
     nets.extend(sac.q2.params());

@@ -44,6 +44,10 @@ pub(super) fn fingerprint(t: &Trainer) -> Vec<u32> {
     if let Some((v, vt)) = &s.v {
         bits.extend(v.params().iter().chain(vt.params().iter()).flat_map(|p| p.data().iter().map(|x| x.to_bits())));
     }
+    // CrossQ's running statistics (none for the other variants).
+    for net in [&s.q1, &s.q2] {
+        bits.extend(net.buffers().iter().flat_map(|p| p.data().iter().map(|x| x.to_bits())));
+    }
     bits.push(s.alpha().to_bits() as u32);
     bits.push(s.updates() as u32);
     bits
@@ -90,6 +94,7 @@ fn two_epochs_resume_two_epochs_equals_four_straight() {
         (Variant::ValueNet, ActorKind::Mlp),
         (Variant::TwinQ, ActorKind::Mlp),
         (Variant::TwinQ, ActorKind::Mela { experts: 2 }),
+        (Variant::CrossQ, ActorKind::Mlp),
     ] {
         let cfg = small(variant, actor);
         let straight_dir = tmp("straight");

@@ -15,6 +15,10 @@ use crate::quadruped::task::Measurement;
 enum Quantity {
     /// `x_vel`, `y_vel`, `z_vel`: base velocity, body frame, m/s.
     Vel(usize),
+    /// `yaw_rate`: base angular velocity about the body's z axis, rad/s,
+    /// target 0 (the reference trots straight). Beyond the paper's terms: a
+    /// body-frame `x_vel` alone pays as well for trotting in a circle.
+    YawRate,
     /// `z_pos`: base height, m.
     Height,
     /// `gravity`: unit gravity in the body frame, target (0, 0, -1).
@@ -25,7 +29,7 @@ enum Quantity {
     JointTorque,
 }
 
-const KNOWN: &str = "x_vel, y_vel, z_vel, z_pos, gravity, reg_joint_velocity, reg_joint_torque";
+const KNOWN: &str = "x_vel, y_vel, z_vel, yaw_rate, z_pos, gravity, reg_joint_velocity, reg_joint_torque";
 
 /// Targets a task sets per step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -63,6 +67,7 @@ impl TaskReward {
                 "x_vel" => Quantity::Vel(0),
                 "y_vel" => Quantity::Vel(1),
                 "z_vel" => Quantity::Vel(2),
+                "yaw_rate" => Quantity::YawRate,
                 "z_pos" => Quantity::Height,
                 "gravity" => Quantity::Gravity,
                 "reg_joint_velocity" => Quantity::JointVel,
@@ -119,6 +124,7 @@ impl TaskReward {
     ) -> f64 {
         const DOWN: [f64; 3] = [0.0, 0.0, -1.0];
         const ZERO: [f64; 12] = [0.0; 12];
+        const STILL: f64 = 0.0;
         let inputs: Vec<TermInput<'_>> = self
             .quantities
             .iter()
@@ -126,6 +132,10 @@ impl TaskReward {
                 Quantity::Vel(k) => TermInput::Residual {
                     desired: std::slice::from_ref(&targets.vel[k]),
                     current: std::slice::from_ref(&m.lin_vel[k]),
+                },
+                Quantity::YawRate => TermInput::Residual {
+                    desired: std::slice::from_ref(&STILL),
+                    current: std::slice::from_ref(&m.ang_vel[2]),
                 },
                 Quantity::Height => TermInput::Residual {
                     desired: std::slice::from_ref(&targets.height),
@@ -155,5 +165,50 @@ impl TaskReward {
             }
         }
         terms[..self.names.len()].iter().sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `yaw_rate` pays for trotting straight: at the 0.24 rad/s a trot
+    /// learned from scratch turned at, the term keeps a fifth of its
+    /// weight; at 0 all of it. Other terms do not see the yaw rate.
+    #[test]
+    fn the_yaw_rate_term_pays_for_going_straight() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/rewards/locomotion_straight.toml");
+        let mut reward = TaskReward::load(&path).unwrap();
+        let i = reward.names().iter().position(|n| &**n == "locomotion.yaw_rate").unwrap();
+        let targets = Targets { vel: [0.47, 0.0, 0.0], height: 0.45 };
+        let mut terms = vec![0.0; reward.names().len()];
+        let mut at = |yaw_rate: f64| {
+            let m = Measurement { ang_vel: [0.0, 0.0, yaw_rate], gravity: [0.0, 0.0, -1.0], ..Measurement::default() };
+            let (z12, z4) = ([0.0; 12], [false; 4]);
+            let im = ImitationInputs {
+                q_ref: &z12,
+                q: &z12,
+                qdot_ref: &z12,
+                qdot: &z12,
+                eef_ref: &z12,
+                eef: &z12,
+                contact_ref: &z4,
+                contact: &z4,
+            };
+            let total = reward.evaluate(&m, &targets, Some(&im), &mut terms);
+            (terms[i], total - terms[i])
+        };
+        let (straight, rest_straight) = at(0.0);
+        let (turning, rest_turning) = at(0.24);
+        assert!((rest_straight - rest_turning).abs() < 1e-12, "{rest_straight} vs {rest_turning}");
+        let full = straight;
+        assert!(full > 0.0 && (turning / full - (-27.631 * 0.24f64.powi(2)).exp()).abs() < 1e-3, "{turning} of {full}");
+        let err = TaskReward::new(
+            mes_reward::Reward::from_toml_str("name = \"r\"\n[task]\nweight = 1.0\n[[task.terms]]\nname = \"yaw\"\nweight = 1.0\nkernel = \"rbf\"\ntolerance = 1.0\n", &path).unwrap(),
+            &path,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("yaw_rate"), "{err}");
     }
 }
