@@ -36,7 +36,7 @@ pub struct TsneArgs {
     seed: u64,
     #[arg(long, default_value_t = 250)]
     steps: usize,
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = crate::cli::parse_positive, allow_hyphen_values = true)]
     perplexity: f32,
     #[arg(long)]
     out: PathBuf,

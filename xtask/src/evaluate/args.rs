@@ -184,8 +184,8 @@ pub struct EvaluateArgs {
     /// two experts under its fallen/upright rule without the gate.
     #[arg(long, value_enum, default_value_t = super::Controller::Network)]
     pub controller: super::Controller,
-    /// Episodes run on this many threads (the numbers do not depend on it).
-    #[arg(long, default_value_t = 1)]
+    /// Episodes run on this many threads, 1 to 256 (the numbers do not depend on it).
+    #[arg(long, default_value_t = 1, value_parser = crate::cli::parse_threads, allow_hyphen_values = true)]
     pub threads: usize,
     #[command(flatten)]
     pub output: crate::report::Output,
