@@ -72,8 +72,8 @@ mod tests {
         }
     }
 
-    /// Training mode normalises each hidden layer over the batch (mean 0,
-    /// unbiased variance ~1 before the ReLU, at gain 1 and offset 0), and
+    /// Training mode normalises each layer's input over the batch (mean 0,
+    /// unbiased variance ~1, at gain 1 and offset 0), and
     /// absorbing moves the running statistics `momentum` of the way.
     #[test]
     fn training_mode_normalises_over_the_batch_and_feeds_the_running_stats() {
@@ -83,8 +83,8 @@ mod tests {
         let p = g.constants(net.params());
         let xv = g.constant(&x);
         let (_, nodes) = net.forward_train(&mut g, &p, xv, false);
-        assert_eq!(nodes.len(), 2);
-        let z = g.value(nodes[0]);
+        assert_eq!(nodes.len(), 3, "one before each linear map");
+        let z = g.value(nodes[1]);
         for c in 0..8 {
             let col: Vec<f32> = (0..32).map(|r| z.get(r, c)).collect();
             let mean = col.iter().sum::<f32>() / 32.0;
@@ -93,9 +93,9 @@ mod tests {
         }
         let stats = Mlp::batch_stats(&g, &nodes);
         drop(g);
-        let (bm, bv) = stats[0].clone();
+        let (bm, bv) = stats[1].clone();
         net.absorb_batch_stats(&stats, 0.25);
-        let r = &net.running_stats()[0];
+        let r = &net.running_stats()[1];
         for c in 0..8 {
             assert!((r.mean.get(0, c) - 0.25 * bm[c]).abs() < 1e-6);
             assert!((r.var.get(0, c) - (0.75 + 0.25 * bv[c])).abs() < 1e-6);
@@ -138,11 +138,9 @@ mod tests {
     fn running_stats_survive_a_file_and_are_not_parameters() {
         let mut net = net(9);
         randomise(&mut net, 10);
-        assert_eq!(net.params().len(), 6 + 4);
-        assert_eq!(
-            net.buffer_names(),
-            ["norms.0.running_mean", "norms.0.running_var", "norms.1.running_mean", "norms.1.running_var"]
-        );
+        assert_eq!(net.params().len(), 6 + 6, "a gain and an offset before each of the 3 maps");
+        assert_eq!(net.buffer_names().len(), 6);
+        assert_eq!(net.buffer_names()[..2], ["norms.0.running_mean", "norms.0.running_var"]);
         let bytes = crate::save_bytes(&net, &[]).unwrap();
         let back: Mlp<f32> = crate::load_bytes(&bytes, std::path::Path::new("q.safetensors")).unwrap();
         assert_eq!(back, net);

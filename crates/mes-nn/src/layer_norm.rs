@@ -17,7 +17,8 @@ pub enum Norm {
     None,
     /// [`LayerNorm`] after every hidden layer (RLPD, DroQ), beyond the paper.
     Layer,
-    /// Batch renormalisation after every hidden layer (CrossQ's critics),
+    /// Batch renormalisation before every linear map, of the input and of
+    /// each hidden activation (CrossQ's critics, as sb3-contrib places it),
     /// beyond the paper: the gain and offset are a [`LayerNorm`]'s, the
     /// running statistics a [`crate::RunningStats`]. The tape's forward is
     /// evaluation mode; [`crate::Mlp::forward_train`] is training mode.

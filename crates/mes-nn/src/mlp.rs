@@ -109,16 +109,24 @@ fn hidden_widths(config: &MlpConfig) -> &[usize] {
     &config.sizes[1..config.sizes.len() - 1]
 }
 
-fn norms_for<T: Scalar>(config: &MlpConfig) -> Vec<LayerNorm<T>> {
+/// The widths the norms see: a layer norm each hidden layer's map (before
+/// its activation); a batch renorm each layer's input, the observation and
+/// every hidden activation (sb3-contrib's CrossQ: before every linear map).
+fn norm_widths(config: &MlpConfig) -> &[usize] {
     match config.norm {
-        Norm::None => Vec::new(),
-        Norm::Layer | Norm::BatchRenorm => hidden_widths(config).iter().map(|&w| LayerNorm::new(w)).collect(),
+        Norm::None => &[],
+        Norm::Layer => hidden_widths(config),
+        Norm::BatchRenorm => &config.sizes[..config.sizes.len() - 1],
     }
+}
+
+fn norms_for<T: Scalar>(config: &MlpConfig) -> Vec<LayerNorm<T>> {
+    norm_widths(config).iter().map(|&w| LayerNorm::new(w)).collect()
 }
 
 fn running_for<T: Scalar>(config: &MlpConfig) -> Vec<RunningStats<T>> {
     match config.norm {
-        Norm::BatchRenorm => hidden_widths(config).iter().map(|&w| RunningStats::new(w)).collect(),
+        Norm::BatchRenorm => norm_widths(config).iter().map(|&w| RunningStats::new(w)).collect(),
         Norm::None | Norm::Layer => Vec::new(),
     }
 }
@@ -157,7 +165,7 @@ impl<T: Scalar> Mlp<T> {
     }
 
     /// Training mode of a batch-renormed net ([`Norm::BatchRenorm`]): the
-    /// batch statistics normalise each hidden layer (renormalised towards
+    /// batch statistics normalise each layer's input (renormalised towards
     /// the running ones when `correct`). Returns the output and each norm's
     /// node, for [`Mlp::absorb_batch_stats`]. Any other net: its forward.
     pub fn forward_train(&self, g: &mut Graph<'_, T>, params: &[Var], x: Var, correct: bool) -> (Var, Vec<Var>) {
@@ -167,15 +175,10 @@ impl<T: Scalar> Mlp<T> {
         let mut h = x;
         let mut nodes = Vec::with_capacity(self.running.len());
         for l in 0..self.layers.len() {
+            let (gain, offset) = self.norm_vars(params, l).expect("a batch renorm before every layer");
+            h = g.batch_renorm_train(h, gain, offset, self.running[l].view(), correct);
+            nodes.push(h);
             let z = Linear::forward(g, params[2 * l], params[2 * l + 1], h);
-            let z = match self.norm_vars(params, l) {
-                Some((gain, offset)) => {
-                    let n = g.batch_renorm_train(z, gain, offset, self.running[l].view(), correct);
-                    nodes.push(n);
-                    n
-                }
-                None => z,
-            };
             h = self.activation(l).apply_graph(g, z);
         }
         (h, nodes)
@@ -209,11 +212,11 @@ impl<T: Scalar> Mlp<T> {
     /// What follows layer `l`'s linear map `z` on the tape: its norm (a
     /// normed hidden layer) and its activation. `params` are the whole
     /// network's vars.
+    /// (A batch renorm comes before the map: see [`Mlp::forward`].)
     pub fn after_linear(&self, g: &mut Graph<'_, T>, params: &[Var], l: usize, z: Var) -> Var {
         let z = match (self.norm_vars(params, l), self.config.norm) {
-            (Some((gain, offset)), Norm::BatchRenorm) => g.batch_renorm_eval(z, gain, offset, self.running[l].view()),
-            (Some((gain, offset)), _) => LayerNorm::forward(g, gain, offset, z),
-            (None, _) => z,
+            (Some((gain, offset)), Norm::Layer) => LayerNorm::forward(g, gain, offset, z),
+            _ => z,
         };
         self.activation(l).apply_graph(g, z)
     }
@@ -318,10 +321,15 @@ impl<T: Scalar> Network<T> for Mlp<T> {
         // fewer); f32 keeps its tape as it was. A normed layer's ReLU
         // follows its norm, so it is not fused.
         let fuse = g.precision() == crate::Precision::Bf16;
+        let layer_normed = self.config.norm == Norm::Layer;
         for l in 0..self.layers.len() {
             let (w, b) = (params[2 * l], params[2 * l + 1]);
+            if let (Norm::BatchRenorm, Some((gain, offset))) = (self.config.norm, self.norm_vars(params, l)) {
+                // Evaluation mode: the running statistics, before the map.
+                h = g.batch_renorm_eval(h, gain, offset, self.running[l].view());
+            }
             h = match self.activation(l) {
-                Activation::Relu if fuse && l >= self.norms.len() => g.linear_relu(h, w, b),
+                Activation::Relu if fuse && !(layer_normed && l < self.norms.len()) => g.linear_relu(h, w, b),
                 _ => {
                     let z = Linear::forward(g, w, b, h);
                     self.after_linear(g, params, l, z)
@@ -362,14 +370,15 @@ impl Mlp<f32> {
         a[..x.len()].copy_from_slice(x);
         let mut width = x.len();
         for (l, layer) in self.layers.iter().enumerate() {
+            if let (Some(norm), Some(run)) = (self.norms.get(l), self.running.get(l)) {
+                run.apply_in_place(norm.gain.data(), norm.offset.data(), &mut a[..width]);
+            }
             let n = layer.fan_out();
             let y = &mut b[..n];
             y.copy_from_slice(layer.bias.data());
             gemv_acc(y, &a[..width], layer.weight.data(), 1.0);
-            match (self.norms.get(l), self.running.get(l)) {
-                (Some(norm), Some(run)) => run.apply_in_place(norm.gain.data(), norm.offset.data(), y),
-                (Some(norm), None) => norm.apply_in_place(y, c),
-                _ => {}
+            if let (Some(norm), None) = (self.norms.get(l), self.running.get(l)) {
+                norm.apply_in_place(y, c);
             }
             self.activation(l).apply_in_place(y);
             std::mem::swap(a, b);
@@ -386,15 +395,14 @@ impl Mlp<f32> {
         let mut h = x.to_vec();
         let mut all = Vec::new();
         for (l, layer) in self.layers.iter().enumerate() {
+            if let (Some(norm), Some(run)) = (self.norms.get(l), self.running.get(l)) {
+                run.apply_in_place(norm.gain.data(), norm.offset.data(), &mut h);
+            }
             let mut y = layer.bias.data().to_vec();
             gemv_acc(&mut y, &h, layer.weight.data(), 1.0);
-            match (self.norms.get(l), self.running.get(l)) {
-                (Some(norm), Some(run)) => run.apply_in_place(norm.gain.data(), norm.offset.data(), &mut y),
-                (Some(norm), None) => {
-                    let mut scratch = vec![0.0; y.len()];
-                    norm.apply_in_place(&mut y, &mut scratch);
-                }
-                _ => {}
+            if let (Some(norm), None) = (self.norms.get(l), self.running.get(l)) {
+                let mut scratch = vec![0.0; y.len()];
+                norm.apply_in_place(&mut y, &mut scratch);
             }
             self.activation(l).apply_in_place(&mut y);
             all.extend_from_slice(&y);

@@ -21,7 +21,7 @@ pub enum Variant {
     /// stable-baselines3 / CleanRL: no V; twin target Q networks, Polyak-averaged.
     TwinQ,
     /// CrossQ (Bhatt et al., ICLR 2024), beyond the paper: twin critics with
-    /// batch renormalisation after each hidden layer, no target networks,
+    /// batch renormalisation before every linear map, no target networks,
     /// `(s, a)` and `(s', a')` in one joint batch (`agent/crossq.rs`).
     #[serde(rename = "crossq")]
     CrossQ,

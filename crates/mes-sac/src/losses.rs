@@ -25,6 +25,9 @@ pub fn critic_first<T: Scalar>(g: &mut Graph<'_, T>, p: &[Var], sa: Var) -> Var 
 /// The rest of [`Mlp::forward`] after [`critic_first`]: the first activation
 /// and every later layer.
 pub fn critic_rest<T: Scalar>(g: &mut Graph<'_, T>, q: &Mlp<T>, p: &[Var], z: Var) -> Var {
+    // A batch renorm precedes the first map, which critic_first leaves out;
+    // CrossQ's update never splits its critics this way.
+    assert!(q.config().norm != mes_nn::Norm::BatchRenorm, "critic_first/critic_rest: a batch-renormed critic");
     if !q.norms().is_empty() {
         // A normed critic: its norm sits between each map and activation.
         let mut h = q.after_linear(g, p, 0, z);
