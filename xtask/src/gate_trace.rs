@@ -28,9 +28,34 @@ pub struct GateTraceArgs {
     /// Where `gate_trace.csv` and `gate.svg` go.
     #[arg(long)]
     out: PathBuf,
-    /// Names of the experts in the gate's order, for the legend.
-    #[arg(long, value_delimiter = ',', default_value = "gait_recovery,trot")]
-    experts: Vec<String>,
+    /// Names of the experts in the gate's order, for the legend (default:
+    /// the order the policy's `synthesis.json` records; given as well, they
+    /// must agree with it).
+    #[arg(long, value_delimiter = ',')]
+    experts: Option<Vec<String>>,
+}
+
+/// The experts' names in the gate's order, from the `synthesis.json` of a
+/// MES policy (`dir`, or the run holding the checkpoint `dir`).
+fn recorded_experts(dir: &std::path::Path) -> Result<Option<(PathBuf, Vec<String>)>> {
+    let Some(path) = [dir.join("synthesis.json"), dir.join("../../synthesis.json")].into_iter().find(|p| p.is_file())
+    else {
+        return Ok(None);
+    };
+    let record: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path)?)
+        .with_context(|| format!("parsing {}", path.display()))?;
+    let names = record["experts"]
+        .as_array()
+        .with_context(|| format!("{}: no `experts` list", path.display()))?
+        .iter()
+        .map(|e| {
+            e["name"]
+                .as_str()
+                .map(str::to_owned)
+                .with_context(|| format!("{}: an expert without a name", path.display()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Some((path, names)))
 }
 
 pub fn run(args: &GateTraceArgs) -> Result<()> {
@@ -44,8 +69,21 @@ pub fn run(args: &GateTraceArgs) -> Result<()> {
         PolicyNet::Mlp(_) => bail!("{}: a plain MLP actor has no gate", dir.display()),
     };
     let k = gate.num_experts();
-    if args.experts.len() != k {
-        bail!("--experts names {} experts, the gate weighs {k}", args.experts.len());
+    let experts = match (recorded_experts(&dir)?, &args.experts) {
+        (Some((path, recorded)), Some(given)) if &recorded != given => bail!(
+            "--experts {} disagrees with {}, which records the gate's experts as {}",
+            given.join(","),
+            path.display(),
+            recorded.join(",")
+        ),
+        (Some((_, recorded)), _) => recorded,
+        (None, Some(given)) => given.clone(),
+        (None, None) => {
+            bail!("{}: no synthesis.json names the gate's experts; name them with --experts", dir.display())
+        }
+    };
+    if experts.len() != k {
+        bail!("{} experts named ({}), the gate weighs {k}", experts.len(), experts.join(","));
     }
     let (mut env, _) = eval_env_in(&config.env, Suite::Robust, &Conditions::plain(Ranges::Training), args.seconds)?;
     // The first held-out start lying on the back.
@@ -64,7 +102,7 @@ pub fn run(args: &GateTraceArgs) -> Result<()> {
         (vec![0.0f32; 2 * d], vec![0.0f32; d], vec![0.0f32; d], vec![0.0f32; k]);
     let mut obs = env.reset(Some(seed));
     let mut csv = String::from("time_s,base_height_m,tilt_deg,forward_velocity");
-    for e in &args.experts {
+    for e in &experts {
         write!(csv, ",alpha_{e}")?;
     }
     csv.push('\n');
@@ -93,10 +131,10 @@ pub fn run(args: &GateTraceArgs) -> Result<()> {
     }
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("gate_trace.csv"), csv)?;
-    plot(&rows, &args.experts, &args.out.join("gate.svg"))?;
+    plot(&rows, &experts, &args.out.join("gate.svg"))?;
     let mean = |i: usize| rows.iter().map(|r| f64::from(r.2[i])).sum::<f64>() / rows.len().max(1) as f64;
     let weights: Vec<_> =
-        args.experts.iter().enumerate().map(|(i, e)| serde_json::json!({"expert": e, "alpha_mean": mean(i)})).collect();
+        experts.iter().enumerate().map(|(i, e)| serde_json::json!({"expert": e, "alpha_mean": mean(i)})).collect();
     println!(
         "{}",
         serde_json::json!({"checkpoint": dir.display().to_string(), "episode_seed": seed, "steps": rows.len(), "experts": weights, "out": args.out.display().to_string()})
@@ -133,4 +171,37 @@ fn plot(rows: &[(f64, f64, Vec<f32>)], experts: &[String], path: &std::path::Pat
     c.draw_series(LineSeries::new(rows.iter().map(|r| (r.0, r.1)), &BLACK))?;
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    #[derive(clap::Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: super::GateTraceArgs,
+    }
+
+    /// The gate's columns are named as the policy's `synthesis.json`
+    /// orders its experts (issue 26: a fixed default order labelled them);
+    /// names that disagree with the record are refused before any work.
+    #[test]
+    fn the_gates_columns_are_named_by_the_policys_synthesis_record() {
+        let policy = mes_pipeline::workspace_root().join("assets/policies/robust_mela");
+        let out = std::env::temp_dir().join(format!("mes-gate-trace-{}", std::process::id()));
+        let run = |extra: &[&str]| {
+            let mut a = vec!["gate-trace", "--checkpoint", policy.to_str().unwrap(), "--seconds", "0.2"];
+            a.extend(["--out", out.to_str().unwrap()]);
+            a.extend(extra);
+            super::run(&Cli::try_parse_from(a).unwrap().args)
+        };
+        let err = format!("{:#}", run(&["--experts", "trot,gait_recovery"]).unwrap_err());
+        assert!(err.contains("synthesis.json") && err.contains("gait_recovery,trot"), "{err}");
+        run(&[]).unwrap();
+        let header = std::fs::read_to_string(out.join("gate_trace.csv")).unwrap();
+        let header = header.lines().next().unwrap().to_owned();
+        assert!(header.ends_with(",alpha_gait_recovery,alpha_trot"), "{header}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
 }

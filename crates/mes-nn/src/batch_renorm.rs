@@ -46,7 +46,7 @@ impl<T: Scalar> RunningStats<T> {
 mod tests {
     use super::*;
     use crate::init::{seeded_rng, uniform};
-    use crate::{Activation, Graph, Mlp, MlpConfig, MlpWorkspace, Module, Network, Norm, TensorPool};
+    use crate::{Activation, Graph, Mlp, MlpConfig, MlpWorkspace, Module, Norm, TensorPool};
 
     fn net(seed: u64) -> Mlp<f32> {
         let config = MlpConfig {

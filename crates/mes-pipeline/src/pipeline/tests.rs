@@ -94,9 +94,14 @@ fn the_diversity_term_is_logged_and_checkpointed() {
     assert!(value.is_finite() && value != 0.0, "{log}");
     let latest = std::fs::read_to_string(out.join("stage2/checkpoints/latest")).unwrap();
     assert!(out.join("stage2/checkpoints").join(latest.trim()).join("discriminator.safetensors").exists());
-    // Resuming reads the discriminator back.
-    crate::train::train_run(&RunConfig::load(&out.join("stage2/config.toml")).unwrap(), &out.join("stage2"), true)
-        .unwrap();
+    // A plain `train --resume` has no discriminator: refused before any
+    // work (it trained on without one and swept the only checkpoint
+    // holding it); the pipeline's own resume reads it back.
+    let plain = RunConfig::load(&out.join("stage2/config.toml")).unwrap();
+    let err = format!("{:#}", crate::train::train_run(&plain, &out.join("stage2"), true).unwrap_err());
+    assert!(err.contains("discriminator") && err.contains("pipeline"), "{err}");
+    assert!(out.join("stage2/checkpoints").join(latest.trim()).join("discriminator.safetensors").exists());
+    run_pipeline(&config, &out, small()).unwrap();
     let mut bad = config.clone();
     bad.stage2.diversity.as_mut().unwrap().discriminator.weight = -1.0;
     let err = bad.validate().unwrap_err().to_string();
