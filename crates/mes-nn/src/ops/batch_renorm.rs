@@ -76,14 +76,14 @@ impl<T: Scalar> Graph<'_, T> {
                 *m += v;
             }
         }
-        c.mean.iter_mut().for_each(|m| *m = *m / n);
+        c.mean.iter_mut().for_each(|m| *m /= n);
         for r in 0..rows {
             for ((s, &v), &m) in c.var.iter_mut().zip(xv.row(r)).zip(&c.mean) {
                 *s += (v - m) * (v - m);
             }
         }
         let unbiased = T::from_f64((rows - 1) as f64);
-        c.var.iter_mut().for_each(|s| *s = *s / unbiased);
+        c.var.iter_mut().for_each(|s| *s /= unbiased);
         for j in 0..cols {
             let (mu, var) = (c.mean[j], c.var[j]);
             let (mut mean, mut v) = (mu, var);
