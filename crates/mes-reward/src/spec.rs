@@ -308,7 +308,10 @@ mod tests {
             }
         }
         loaded.sort();
-        assert_eq!(loaded, ["cooperative", "gait_recovery", "grasp", "locomotion", "locomotion_straight", "pregrasp", "stand"]);
+        assert_eq!(
+            loaded,
+            ["cooperative", "gait_recovery", "grasp", "locomotion", "locomotion_straight", "pregrasp", "stand"]
+        );
     }
 
     /// Weights by quantity: a `<quantity>.<label>` term adds to its quantity's.
