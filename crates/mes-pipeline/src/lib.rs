@@ -3,6 +3,9 @@
 //! - [`RunConfig`]: a run's TOML file (`[env]`, `[sac]`, `[train]`,
 //!   `[warm_start]`) and the env registry it builds from (`pendulum`,
 //!   `quadruped` with its task).
+//! - [`Controller`]: a trained quadruped policy as the on-robot stack
+//!   (measurements of a 400 Hz tick in, torques out); [`load_policy`] loads
+//!   a run, checkpoint or shipped expert's actor and config.
 //! - [`train_run`]: one training run, fresh or resumed, with its warm start.
 //! - [`Pipeline`]: a [`PipelineConfig`] (`[[expert]]`, `[stage2]`,
 //!   `[profile.*]`) run into a directory: `run_stage1` trains or reuses the
@@ -51,18 +54,22 @@
 //! # Ok::<(), mes_pipeline::PipelineError>(())
 //! ```
 
+mod controller;
 mod error;
 mod gate_warm_start;
 mod pipeline;
+mod policy;
 mod run_config;
 mod train;
 mod warm_start;
 
+pub use controller::Controller;
 pub use error::{Context, PipelineError, Result};
 pub use gate_warm_start::{GateWarmStart, GateWarmStartReport, gate_warm_start};
 pub use pipeline::{
     DiversitySpec, ExpertSpec, Options, Pipeline, PipelineConfig, Profile, Stage2Spec, Tweak, run_pipeline,
 };
+pub use policy::{check_actor_fits, check_actor_matches_config, load_policy};
 pub use run_config::{ENVS, EnvSpec, LayoutEnv, RunConfig, workspace_root};
 pub use train::{run_summary, train_run};
 pub use warm_start::{CONTROLLERS, WarmStart, WarmStartReport, warm_start};

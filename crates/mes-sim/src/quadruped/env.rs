@@ -14,6 +14,7 @@ use rapier3d::prelude::*;
 use super::action_map::ActionMap;
 use super::catalogue::{self, Catalogue as Columns};
 use super::config::QuadrupedConfig;
+use super::control_stack::TickRecord;
 use super::faults::Faults;
 use super::kinematics::nominal_height;
 use super::model::{NUM_JOINTS, QuadrupedModel};
@@ -61,6 +62,8 @@ pub struct QuadrupedEnv {
     dynamics: DynamicsSample,
     /// The action after actuator faults, [-1, 1] units.
     applied: [f64; NUM_JOINTS],
+    /// Every PD tick of the episode when recording ([`QuadrupedEnv::record_ticks`]).
+    tick_log: Option<Vec<TickRecord>>,
 }
 
 impl QuadrupedEnv {
@@ -137,6 +140,7 @@ impl QuadrupedEnv {
             next_push_s: f64::INFINITY,
             last_push: None,
             applied: [0.0; NUM_JOINTS],
+            tick_log: None,
         })
     }
 
@@ -171,6 +175,29 @@ impl QuadrupedEnv {
         &self.applied
     }
 
+    /// Keeps (or stops keeping) every PD tick's measurements and torques
+    /// from the next reset on: the recording a [`ControlStack`] replays.
+    ///
+    /// [`ControlStack`]: super::ControlStack
+    pub fn record_ticks(&mut self, on: bool) {
+        self.tick_log = on.then(Vec::new);
+    }
+
+    /// The ticks recorded since the last reset (empty when not recording).
+    pub fn recorded_ticks(&self) -> &[TickRecord] {
+        self.tick_log.as_deref().unwrap_or(&[])
+    }
+
+    /// The catalogue columns the observation selects, in order.
+    pub fn columns(&self) -> &[usize] {
+        &self.columns
+    }
+
+    /// Period of the phase variable, s (the task's, else the config's).
+    pub fn phase_period_s(&self) -> f64 {
+        self.phase_period_s
+    }
+
     /// What this episode's randomisation drew.
     pub fn dynamics(&self) -> &DynamicsSample {
         &self.dynamics
@@ -202,7 +229,12 @@ impl QuadrupedEnv {
     pub fn pd_tick(&mut self, action: &[f64; NUM_JOINTS]) {
         let targets = self.map.targets(action);
         self.control.set_action(&targets).expect("finite targets of the right length");
-        self.control.tick(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
+        self.control.tick(&mut WorldPlant {
+            world: &mut self.world,
+            sensors: &mut self.sensors,
+            tau: [0.0; 12],
+            log: None,
+        });
     }
 
     /// Changes the push magnitude range (N s) from the next push on, for curricula.
@@ -337,6 +369,9 @@ impl Env for QuadrupedEnv {
             .expect("the same config built this world before");
         self.episode.dead = false;
         self.last_push = None;
+        if let Some(log) = self.tick_log.as_mut() {
+            log.clear();
+        }
         let efforts: [f64; NUM_JOINTS] = std::array::from_fn(|i| self.model.joints()[i].effort);
         let links = self.model.link_names().len();
         self.dynamics =
@@ -362,7 +397,12 @@ impl Env for QuadrupedEnv {
         self.world.set_state(&state);
         self.world.refresh_contacts();
         self.sensors.reset(&self.world);
-        self.control.reset(&mut WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] });
+        self.control.reset(&mut WorldPlant {
+            world: &mut self.world,
+            sensors: &mut self.sensors,
+            tau: [0.0; 12],
+            log: None,
+        });
         self.episode.steps = 0;
         let a = self.action_for_targets(&state.q).map(|a| a.clamp(-1.0, 1.0));
         self.m.action = a;
@@ -407,7 +447,8 @@ impl Env for QuadrupedEnv {
             self.last_push = Some([x, y]);
             self.schedule_push();
         }
-        let mut plant = WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12] };
+        let log = self.tick_log.as_mut();
+        let mut plant = WorldPlant { world: &mut self.world, sensors: &mut self.sensors, tau: [0.0; 12], log };
         self.control.policy_step(&mut plant, &targets).expect("finite targets of the right length");
         self.episode.steps += 1;
         if self.world.exploded() {

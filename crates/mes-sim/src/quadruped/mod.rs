@@ -9,6 +9,8 @@
 //!   policy / 400 Hz PD loop of mes-pd, the state catalogue of Figure 3
 //!   ([`catalogue::VARS`]), dynamics randomisation (Table 1), pushes, sensor
 //!   and actuator faults, all from a [`QuadrupedConfig`].
+//! - [`ControlStack`]: the env's filters, loop and observation driven by
+//!   measured [`TickInput`]s instead of a world (a robot, another simulator).
 //! - [`tasks`]: the skills (stand, gait recovery, trot by imitation, robust
 //!   locomotion) and their TOML form.
 //! - [`BaselineTrot`]: the model-based trot, whose gait cycle is the
@@ -18,6 +20,7 @@ mod action_map;
 mod baseline;
 pub mod catalogue;
 mod config;
+mod control_stack;
 mod env;
 mod faults;
 pub mod kinematics;
@@ -36,6 +39,7 @@ mod world;
 pub use action_map::ActionMap;
 pub use baseline::{BaselineTrot, TrotConfig};
 pub use config::{ControlConfig, CurriculumStage, ObservationConfig, QuadrupedConfig, RandomisationConfig};
+pub use control_stack::{ControlStack, TickInput, TickRecord};
 pub use env::QuadrupedEnv;
 pub use faults::{ActuatorFault, FaultConfig, FaultKind, SensorFault};
 pub use model::{JointSpec, QuadrupedModel};
@@ -48,6 +52,8 @@ pub use sensors::{CONTACT_FORCE_THRESHOLD, RawSignals};
 pub use task::{Measurement, Outcome, ResetContext, Task};
 pub use world::{ContactSummary, JointModel, PhysicsConfig, RobotState, World};
 
+#[cfg(test)]
+mod control_stack_tests;
 #[cfg(test)]
 mod mapping_tests;
 #[cfg(test)]

@@ -5,6 +5,7 @@
 use mes_pd::{Butterworth, FilterBank, FilterConfig, Plant};
 use rapier3d::prelude::*;
 
+use super::control_stack::{TickInput, TickRecord};
 use super::world::World;
 use crate::error::SimError;
 
@@ -88,14 +89,24 @@ impl Sensors {
 
     /// Settles the filters on the world's current state.
     pub(crate) fn reset(&mut self, world: &World) {
-        self.raw = RawSignals::read(world, &[0.0; 12]);
+        self.reset_from(&RawSignals::read(world, &[0.0; 12]));
+    }
+
+    /// Settles the filters on `raw`.
+    pub(crate) fn reset_from(&mut self, raw: &RawSignals) {
+        self.raw = *raw;
         self.raw.write(&mut self.buf);
         self.bank.reset(&self.buf);
         self.filtered = self.buf;
     }
 
     fn update(&mut self, world: &World, torque: &[f64]) {
-        self.raw = RawSignals::read(world, torque);
+        self.update_from(&RawSignals::read(world, torque));
+    }
+
+    /// Filters one new sample.
+    pub(crate) fn update_from(&mut self, raw: &RawSignals) {
+        self.raw = *raw;
         self.raw.write(&mut self.buf);
         self.bank.filter(&self.buf, &mut self.filtered);
     }
@@ -116,16 +127,27 @@ pub(crate) struct WorldPlant<'a> {
     pub world: &'a mut World,
     pub sensors: &'a mut Sensors,
     pub tau: [f64; 12],
+    /// When set, each tick's measurements and torques are appended here.
+    pub log: Option<&'a mut Vec<TickRecord>>,
 }
 
 impl Plant for WorldPlant<'_> {
     fn read(&mut self, q: &mut [f64], qdot: &mut [f64]) {
         self.world.joint_state(q, qdot);
+        if let Some(log) = self.log.as_deref_mut() {
+            let mut input = TickInput { signals: self.sensors.raw, ..TickInput::default() };
+            input.q.copy_from_slice(q);
+            input.qdot.copy_from_slice(qdot);
+            log.push(TickRecord { input, tau: [0.0; 12] });
+        }
     }
 
     fn apply(&mut self, tau: &[f64]) {
         self.tau.copy_from_slice(tau);
         self.world.apply_joint_torques(tau);
+        if let Some(last) = self.log.as_deref_mut().and_then(|l| l.last_mut()) {
+            last.tau.copy_from_slice(tau);
+        }
     }
 
     fn step(&mut self) {
