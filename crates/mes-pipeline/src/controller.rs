@@ -6,9 +6,9 @@
 
 use std::path::{Path, PathBuf};
 
-use mes_env::{Catalogue, ObsLayout};
+use mes_env::{Catalogue, Env, ObsLayout};
 use mes_sac::{PolicyNet, PolicyWorkspace, forward_one, scale_action};
-use mes_sim::{ControlStack, TickInput};
+use mes_sim::{ControlStack, TickInput, TickRecord};
 
 use crate::RunConfig;
 use crate::error::{Context, Result, bail};
@@ -152,6 +152,48 @@ fn column_names(layout: &ObsLayout) -> Vec<String> {
         .iter()
         .flat_map(|v| (0..v.width).map(move |i| if v.width == 1 { v.name.clone() } else { format!("{}[{i}]", v.name) }))
         .collect()
+}
+
+/// A rapier episode of a policy, tick by tick: what a [`Controller`]
+/// replays (`reset_to` the start, then `tick` each input) to the same
+/// torques.
+#[derive(Clone, Debug)]
+pub struct Recording {
+    pub ticks: Vec<TickRecord>,
+    /// The phase clock at the reset, s.
+    pub start_time_s: f64,
+    /// The observation's previous action at the reset, [-1, 1] units.
+    pub start_action: [f64; JOINTS],
+    /// The episode's randomised torque limits, N m.
+    pub torque_limit: [f64; JOINTS],
+}
+
+/// Runs `dir`'s policy deterministically in its own env (as evaluation
+/// does) for up to `steps` policy steps from `seed`, recording every tick.
+pub fn record_episode(dir: &Path, seed: u64, steps: usize) -> Result<Recording> {
+    let (actor, config, ck) = load_policy(dir)?;
+    let mut env = config.env.quadruped().with_context(|| format!("{}: building its env", ck.display()))?;
+    check_actor_fits(&actor, env.columns().len(), JOINTS, &ck)?;
+    env.record_ticks(true);
+    let mut obs = env.reset(Some(seed));
+    let (start_time_s, start_action) = (env.measurement().time_s, env.measurement().action);
+    let space = env.action_space().clone();
+    let mut ws = PolicyWorkspace::new(&actor);
+    let (mut raw, mut a, mut env_a) = (vec![0.0f32; 2 * JOINTS], [0.0f32; JOINTS], [0.0f32; JOINTS]);
+    for _ in 0..steps {
+        forward_one(&actor, &obs, &mut ws, &mut raw);
+        for j in 0..JOINTS {
+            a[j] = raw[j].tanh();
+        }
+        scale_action(&a, space.low(), space.high(), &mut env_a);
+        let st = env.step(&env_a);
+        if st.terminated || st.truncated || st.info.unstable {
+            break;
+        }
+        obs = st.obs;
+    }
+    let torque_limit = env.dynamics().torque_limit;
+    Ok(Recording { ticks: env.recorded_ticks().to_vec(), start_time_s, start_action, torque_limit })
 }
 
 #[cfg(test)]

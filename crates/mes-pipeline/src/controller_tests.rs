@@ -1,43 +1,20 @@
 //! The controller gives a rapier episode's torques from its measurements.
 
-use mes_env::Env;
-use mes_sac::{PolicyWorkspace, forward_one, scale_action};
-
 use super::*;
 use crate::workspace_root;
 
-/// Runs `dir`'s policy in its own env as evaluation does, recording every
-/// tick, then replays the measurements through a [`Controller`].
+/// Replays a recorded rapier episode of `dir`'s policy through a
+/// [`Controller`], tick by tick.
 fn replay(dir: &str, seed: u64, steps: usize) {
     let dir = workspace_root().join(dir);
-    let (actor, config, _) = load_policy(&dir).unwrap();
-    let mut env = config.env.quadruped().unwrap();
-    env.record_ticks(true);
-    let mut obs = env.reset(Some(seed));
-    let (start_s, start_action) = (env.measurement().time_s, env.measurement().action);
-    let mut ws = PolicyWorkspace::new(&actor);
-    let (mut raw, mut a, mut env_a) = (vec![0.0f32; 24], vec![0.0f32; 12], vec![0.0f32; 12]);
-    let mut taken = 0;
-    for _ in 0..steps {
-        forward_one(&actor, &obs, &mut ws, &mut raw);
-        for j in 0..12 {
-            a[j] = raw[j].tanh();
-        }
-        scale_action(&a, env.action_space().low(), env.action_space().high(), &mut env_a);
-        let st = env.step(&env_a);
-        taken += 1;
-        if st.terminated || st.truncated || st.info.unstable {
-            break;
-        }
-        obs = st.obs;
-    }
-    let ticks = env.recorded_ticks().to_vec();
+    let rec = record_episode(&dir, seed, steps).unwrap();
     let mut c = Controller::load(&dir).unwrap();
-    assert_eq!(ticks.len(), taken * c.ticks_per_step());
-    c.set_start_time(start_s);
-    c.set_torque_limits(&env.dynamics().torque_limit).unwrap();
-    c.reset_to(&ticks[0].input, start_action);
-    for (j, t) in ticks.iter().enumerate() {
+    assert_eq!(rec.ticks.len() % c.ticks_per_step(), 0);
+    assert!(rec.ticks.len() >= 10 * c.ticks_per_step(), "{}: {} ticks", dir.display(), rec.ticks.len());
+    c.set_start_time(rec.start_time_s);
+    c.set_torque_limits(&rec.torque_limit).unwrap();
+    c.reset_to(&rec.ticks[0].input, rec.start_action);
+    for (j, t) in rec.ticks.iter().enumerate() {
         assert_eq!(*c.tick(&t.input), t.tau, "{}: tick {j}", dir.display());
     }
 }

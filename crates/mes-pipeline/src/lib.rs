@@ -63,7 +63,7 @@ mod run_config;
 mod train;
 mod warm_start;
 
-pub use controller::Controller;
+pub use controller::{Controller, Recording, record_episode};
 pub use error::{Context, PipelineError, Result};
 pub use gate_warm_start::{GateWarmStart, GateWarmStartReport, gate_warm_start};
 pub use pipeline::{
