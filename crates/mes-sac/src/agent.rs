@@ -355,13 +355,15 @@ impl Sac {
         }
     }
 
-    /// With `freeze_experts`, zeroes the gradients of a MELA or MoE actor's
-    /// experts (Adam then leaves them exactly as they are: its moments stay 0).
+    /// With `freeze_experts`, and for the first `gate_first_updates` actor
+    /// updates, zeroes the gradients of a MELA or MoE actor's experts (Adam
+    /// then leaves them exactly as they are: its moments stay 0).
     /// With `expert_anchor` > 0, adds the gradient of
     /// `expert_anchor * ||theta_e - theta_e0||^2` over the experts' weights.
     fn expert_gradients(&self, grads: &mut [Tensor]) {
         let Some(gate) = gate_param_count(&self.actor) else { return };
-        if self.config.freeze_experts {
+        let actor_updates = self.updates.saturating_sub(self.config.critic_warmup_updates as u64);
+        if self.config.freeze_experts || actor_updates < self.config.gate_first_updates {
             for g in grads.iter_mut().skip(gate) {
                 g.data_mut().fill(0.0);
             }

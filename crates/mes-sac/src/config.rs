@@ -104,6 +104,14 @@ pub struct SacConfig {
     /// together): only the behaviour network learns; the experts keep
     /// their stage-1 weights. No effect on an MLP actor.
     pub freeze_experts: bool,
+    /// MES stage 2 beyond the paper: the first this many actor updates (after
+    /// `critic_warmup_updates`) move the behaviour network only, then the
+    /// experts learn with it as the paper trains them. An untrained gate
+    /// blends the experts evenly, and the experts, with far more weights,
+    /// otherwise learn to act as that even blend before the gate learns to
+    /// choose. 0 (default) off; no effect on an MLP actor.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub gate_first_updates: u64,
     /// MES stage 2 beyond the paper: a pull of the experts' weights back
     /// to their stage-1 values, `expert_anchor ||theta_e - theta_e0||^2` in
     /// the actor loss (a trust region in weight space); 0 (default) off.
@@ -134,7 +142,11 @@ pub struct SacConfig {
     pub renorm_momentum: f64,
 }
 
-// Left out of files at their defaults, so configs written before CrossQ read alike.
+// Left out of files at their defaults, so configs written before them read alike.
+fn is_zero(v: &u64) -> bool {
+    *v == 0
+}
+
 fn is_default_renorm_warmup(v: &u64) -> bool {
     *v == 100_000
 }
@@ -179,6 +191,7 @@ impl Default for SacConfig {
             warmup_actions: WarmupActions::Uniform,
             bc_weight: 0.0,
             freeze_experts: false,
+            gate_first_updates: 0,
             expert_anchor: 0.0,
             precision: Precision::native(),
             critic_norm: Norm::None,

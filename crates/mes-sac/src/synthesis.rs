@@ -219,6 +219,23 @@ pub(crate) mod tests {
         }
     }
 
+    /// `sac.gate_first_updates`: the first actor updates after the critics'
+    /// warm-up move the gate only; the next ones move the experts too.
+    #[test]
+    fn the_gate_learns_alone_for_its_first_updates_then_with_the_experts() {
+        use crate::{SacConfig, Variant};
+        for variant in [Variant::ValueNet, Variant::TwinQ, Variant::CrossQ] {
+            let sac = SacConfig { variant, critic_warmup_updates: 2, gate_first_updates: 3, ..SacConfig::default() };
+            let (before, during) = mela_after_updates(sac.clone(), 5);
+            let (PolicyNet::Mela(during), PolicyNet::Mela(before)) = (&during, &before) else { panic!("MELA") };
+            assert_eq!(during.experts(), before.experts(), "{variant:?}: experts still frozen after 2 + 3 updates");
+            assert_ne!(during.gate(), before.gate(), "{variant:?}: the gate learns");
+            let (_, after) = mela_after_updates(sac, 6);
+            let PolicyNet::Mela(after) = &after else { panic!("MELA") };
+            assert_ne!(after.experts(), before.experts(), "{variant:?}: the 4th actor update moves the experts");
+        }
+    }
+
     /// `sac.expert_anchor`: the same updates move the experts less from
     /// their stage-1 weights with the pull than without.
     #[test]
