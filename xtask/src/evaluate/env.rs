@@ -31,7 +31,7 @@ impl Conditions {
 
 /// The quadruped task a suite runs, from the run's task where it has that
 /// skill; `None` for the dual arm's grasp suite.
-fn suite_task(suite: Suite, task: Option<&TaskConfig>) -> Option<TaskConfig> {
+pub(super) fn suite_task(suite: Suite, task: Option<&TaskConfig>) -> Option<TaskConfig> {
     Some(match (suite, task) {
         (Suite::Grasp, _) => return None,
         (Suite::Trot, Some(t @ TaskConfig::Trot { .. })) => t.clone(),
@@ -42,11 +42,16 @@ fn suite_task(suite: Suite, task: Option<&TaskConfig>) -> Option<TaskConfig> {
             reward: "configs/rewards/locomotion.toml".into(),
             reference: "assets/quadruped/trot_reference.csv".into(),
         },
-        (Suite::GaitRecovery, Some(t @ TaskConfig::GaitRecovery { .. })) => t.clone(),
-        (Suite::GaitRecovery, Some(TaskConfig::RobustLocomotion { recovery_reward, .. })) => {
-            TaskConfig::GaitRecovery { reward: recovery_reward.clone() }
+        // The suite's own start mix, whatever side share the run trained on.
+        (Suite::GaitRecovery, Some(TaskConfig::GaitRecovery { reward, .. })) => {
+            TaskConfig::GaitRecovery { reward: reward.clone(), side_share: None }
         }
-        (Suite::GaitRecovery, _) => TaskConfig::GaitRecovery { reward: "configs/rewards/gait_recovery.toml".into() },
+        (Suite::GaitRecovery, Some(TaskConfig::RobustLocomotion { recovery_reward, .. })) => {
+            TaskConfig::GaitRecovery { reward: recovery_reward.clone(), side_share: None }
+        }
+        (Suite::GaitRecovery, _) => {
+            TaskConfig::GaitRecovery { reward: "configs/rewards/gait_recovery.toml".into(), side_share: None }
+        }
         (
             Suite::Robust,
             Some(TaskConfig::RobustLocomotion {

@@ -222,3 +222,16 @@ fn the_switch_acts_with_the_experts_of_a_mes_policy() {
     let err = format!("{:#}", evaluate(&args("assets/experts/trot"), &bar).unwrap_err());
     assert!(err.contains("synthesis.json"), "{err}");
 }
+
+/// A run trained on more side starts is scored on the suite's own start mix.
+#[test]
+fn the_gait_recovery_suite_keeps_its_start_mix_whatever_the_run_trained_on() {
+    use mes_sim::tasks::TaskConfig;
+    let trained =
+        TaskConfig::GaitRecovery { reward: "configs/rewards/gait_recovery.toml".into(), side_share: Some(0.5) };
+    let suite = super::env::suite_task(Suite::GaitRecovery, Some(&trained)).unwrap();
+    assert_eq!(
+        suite,
+        TaskConfig::GaitRecovery { reward: "configs/rewards/gait_recovery.toml".into(), side_share: None }
+    );
+}

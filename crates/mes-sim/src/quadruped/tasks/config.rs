@@ -25,8 +25,13 @@ pub enum TaskConfig {
         #[serde(default)]
         joint_noise: f64,
     },
-    /// Stand up from prone or supine poses (r_gr).
-    GaitRecovery { reward: PathBuf },
+    /// Stand up from prone, supine or side poses (r_gr); `side_share` of
+    /// the starts on a side (default 0.2, beyond the paper).
+    GaitRecovery {
+        reward: PathBuf,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        side_share: Option<f64>,
+    },
     /// Trot by imitating `reference` (r_loco, eqs. 12-13).
     Trot { reward: PathBuf, reference: PathBuf },
     /// r_gr while fallen, r_loco otherwise (section 5.4.1), each over its
@@ -49,7 +54,13 @@ impl TaskConfig {
         let reference = |p: &Path| Reference::load(&at(p)).map(Arc::new);
         Ok(match self {
             TaskConfig::Stand { reward, joint_noise } => Box::new(Stand::new(&at(reward), *joint_noise)?),
-            TaskConfig::GaitRecovery { reward } => Box::new(GaitRecovery::new(&at(reward))?),
+            TaskConfig::GaitRecovery { reward, side_share } => {
+                let task = GaitRecovery::new(&at(reward))?;
+                Box::new(match side_share {
+                    Some(s) => task.with_side_share(*s)?,
+                    None => task,
+                })
+            }
             TaskConfig::Trot { reward, reference: r } => Box::new(Trot::new(&at(reward), reference(r)?)?),
             TaskConfig::RobustLocomotion {
                 recovery_reward,

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use rand_chacha::ChaCha8Rng;
 
 use super::reward_terms::{Targets, TaskReward};
-use super::rsi::{Fallen, fallen_state};
+use super::rsi::{DEFAULT_SIDE_SHARE, Fallen, fallen_state};
 use crate::error::SimError;
 use crate::quadruped::task::{Measurement, Outcome, ResetContext, Task};
 use crate::quadruped::world::RobotState;
@@ -19,12 +19,24 @@ use crate::quadruped::world::RobotState;
 pub struct GaitRecovery {
     reward: TaskReward,
     height: f64,
+    side_share: f64,
 }
 
 impl GaitRecovery {
     /// `reward`: a TOML spec such as `configs/rewards/gait_recovery.toml`.
     pub fn new(reward: &Path) -> Result<Self, SimError> {
-        Ok(Self { reward: TaskReward::load(reward)?, height: f64::NAN })
+        Ok(Self { reward: TaskReward::load(reward)?, height: f64::NAN, side_share: DEFAULT_SIDE_SHARE })
+    }
+
+    /// Starts `side_share` of its episodes on a side (default 0.2), the
+    /// rest prone and supine alike. Beyond the paper, for training: side
+    /// starts are the hardest, and the evaluation suites keep the default.
+    pub fn with_side_share(mut self, side_share: f64) -> Result<Self, SimError> {
+        if !(0.0..=1.0).contains(&side_share) {
+            return Err(SimError::config("task.side_share", side_share, "must be in [0, 1]"));
+        }
+        self.side_share = side_share;
+        Ok(self)
     }
 }
 
@@ -54,7 +66,7 @@ impl Task for GaitRecovery {
 
     fn initial_state(&mut self, rng: &mut ChaCha8Rng, ctx: &ResetContext<'_>) -> RobotState {
         self.prepare(ctx);
-        let pose = Fallen::draw(rng);
+        let pose = Fallen::draw_with_sides(rng, self.side_share);
         fallen_state(rng, ctx, pose)
     }
 

@@ -10,6 +10,9 @@ use crate::quadruped::reference::ReferenceFrame;
 use crate::quadruped::task::ResetContext;
 use crate::quadruped::world::RobotState;
 
+/// The share of gait-recovery starts on a side (the rest prone and supine).
+pub const DEFAULT_SIDE_SHARE: f64 = 0.2;
+
 /// Lying on the belly (prone), on the back (supine) or on one side.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Fallen {
@@ -24,13 +27,21 @@ pub enum Fallen {
 impl Fallen {
     /// The gait-recovery mix: prone 40%, supine 40%, each side 10%.
     pub fn draw(rng: &mut ChaCha8Rng) -> Self {
+        Self::draw_with_sides(rng, DEFAULT_SIDE_SHARE)
+    }
+
+    /// `side_share` of the starts on a side (half each way), the rest
+    /// prone and supine alike; one uniform draw, so the default share gives
+    /// [`Fallen::draw`]'s poses exactly.
+    pub fn draw_with_sides(rng: &mut ChaCha8Rng, side_share: f64) -> Self {
         let u: f64 = rng.random_range(0.0..1.0);
-        if u < 0.4 {
+        let lying = 1.0 - side_share;
+        if u < 0.5 * lying {
             Fallen::Prone
-        } else if u < 0.8 {
+        } else if u < lying {
             Fallen::Supine
         } else {
-            Fallen::Side { left: u < 0.9 }
+            Fallen::Side { left: u < lying + 0.5 * side_share }
         }
     }
 }

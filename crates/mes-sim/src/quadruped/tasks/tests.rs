@@ -232,8 +232,33 @@ fn task_configs_resolve_paths_and_reject_unknown_fields() {
     };
     let err = c.build(&root()).unwrap_err().to_string();
     assert!(err.contains("imitation"), "{err}");
-    let c = TaskConfig::GaitRecovery { reward: "configs/rewards/missing.toml".into() };
+    let c = TaskConfig::GaitRecovery { reward: "configs/rewards/missing.toml".into(), side_share: None };
     assert!(c.build(&root()).unwrap_err().to_string().contains("missing.toml"));
+    let c = TaskConfig::GaitRecovery { reward: "configs/rewards/gait_recovery.toml".into(), side_share: Some(1.5) };
+    let err = c.build(&root()).unwrap_err().to_string();
+    assert!(err.contains("side_share") && err.contains("1.5"), "{err}");
+}
+
+/// The default side share draws the poses `Fallen::draw` always drew; a
+/// larger one puts that share of the starts on a side.
+#[test]
+fn the_side_share_sets_how_many_starts_lie_on_a_side() {
+    use super::rsi::{DEFAULT_SIDE_SHARE, Fallen};
+    use rand::SeedableRng;
+    let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(4), ChaCha8Rng::seed_from_u64(4));
+    for _ in 0..200 {
+        assert_eq!(Fallen::draw(&mut a), Fallen::draw_with_sides(&mut b, DEFAULT_SIDE_SHARE));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let draws: Vec<Fallen> = (0..4000).map(|_| Fallen::draw_with_sides(&mut rng, 0.5)).collect();
+    let share = |f: &dyn Fn(&Fallen) -> bool| draws.iter().filter(|d| f(d)).count() as f64 / draws.len() as f64;
+    let side = share(&|d| matches!(d, Fallen::Side { .. }));
+    let left = share(&|d| matches!(d, Fallen::Side { left: true }));
+    let prone = share(&|d| matches!(d, Fallen::Prone));
+    assert!(
+        (side - 0.5).abs() < 0.03 && (left - 0.25).abs() < 0.03 && (prone - 0.25).abs() < 0.03,
+        "{side} {left} {prone}"
+    );
 }
 
 #[test]
