@@ -168,38 +168,41 @@ fn a_mela_of_the_shipped_experts_forced_to_one_scores_as_that_expert_alone() {
     }
 }
 
-/// The shipped MES policy loads as a MELA actor over both experts and runs
-/// the robust suite (its score is docs/RESULTS.md's), and its record names
-/// the shipped experts it was synthesised from.
+/// Both shipped MES policies load as MELA actors over two experts, name
+/// the shipped experts they were synthesised from, and get up and trot in
+/// at least 3 of 4 held-out robust episodes with pushes (their full scores
+/// are docs/RESULTS.md's; both pass all 4 today).
 #[test]
-fn the_shipped_mes_policy_runs_the_robust_suite() {
-    let dir = workspace_root().join("assets/policies/robust_mela");
-    let (actor, _) = mes_sac::load_actor(&dir).unwrap();
-    let mes_sac::PolicyNet::Mela(mela) = &actor else { panic!("a MELA actor") };
-    assert_eq!(mela.experts().len(), 2);
-    let record: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("synthesis.json")).unwrap()).unwrap();
-    let names: Vec<&str> =
-        record["experts"].as_array().unwrap().iter().map(|e| e["checkpoint"].as_str().unwrap()).collect();
-    assert_eq!(names, ["assets/experts/gait_recovery", "assets/experts/trot"]);
-    let args = EvaluateArgs {
-        checkpoint: dir,
-        suite: Suite::Robust,
-        episodes: Some(2),
-        seed: 1,
-        ranges: Ranges::Training,
-        pushes: true,
-        fault: None,
-        scene: crate::evaluate::SceneArg::Flat,
-        controller: crate::evaluate::Controller::Network,
-        threads: 2,
-        output: Default::default(),
-    };
-    let line = evaluate(&args, &ProgressBar::hidden()).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&line).unwrap();
-    assert_eq!(v["suite"], "robust");
-    assert!(v["steps"].as_u64().unwrap() > 100, "{line}");
-    assert!(v["success_rate"].as_f64().is_some_and(|s| (0.0..=1.0).contains(&s)), "{line}");
+fn the_shipped_mes_policies_run_the_robust_suite() {
+    for (name, trot) in [("robust_mela", "assets/experts/trot"), ("robust_mela_untrained", "assets/experts/trot_rl")] {
+        let dir = workspace_root().join("assets/policies").join(name);
+        let (actor, _) = mes_sac::load_actor(&dir).unwrap();
+        let mes_sac::PolicyNet::Mela(mela) = &actor else { panic!("{name}: a MELA actor") };
+        assert_eq!(mela.experts().len(), 2);
+        let record: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("synthesis.json")).unwrap()).unwrap();
+        let names: Vec<&str> =
+            record["experts"].as_array().unwrap().iter().map(|e| e["checkpoint"].as_str().unwrap()).collect();
+        assert_eq!(names, ["assets/experts/gait_recovery", trot], "{name}");
+        let args = EvaluateArgs {
+            checkpoint: dir,
+            suite: Suite::Robust,
+            episodes: Some(4),
+            seed: 1,
+            ranges: Ranges::Training,
+            pushes: true,
+            fault: None,
+            scene: crate::evaluate::SceneArg::Flat,
+            controller: crate::evaluate::Controller::Network,
+            threads: 2,
+            output: Default::default(),
+        };
+        let line = evaluate(&args, &ProgressBar::hidden()).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&line).unwrap();
+        assert_eq!(v["suite"], "robust");
+        assert!(v["steps"].as_u64().unwrap() > 100, "{line}");
+        assert!(v["success_rate"].as_f64().is_some_and(|s| s >= 0.75), "{name}: {line}");
+    }
 }
 
 /// A checkpoint whose actor file is not the one its config describes (issue
