@@ -104,6 +104,17 @@ impl ObsLayout {
         &self.vars
     }
 
+    /// One name per column: `name` for a one-column variable, `name[i]`
+    /// for each column of a wider one.
+    pub fn column_names(&self) -> Vec<String> {
+        self.vars
+            .iter()
+            .flat_map(|v| {
+                (0..v.width).map(move |i| if v.width == 1 { v.name.clone() } else { format!("{}[{i}]", v.name) })
+            })
+            .collect()
+    }
+
     /// The variable names in column order.
     pub fn names(&self) -> impl ExactSizeIterator<Item = &str> + '_ {
         self.vars.iter().map(|v| v.name.as_str())

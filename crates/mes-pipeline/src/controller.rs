@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mes_env::{Catalogue, Env, ObsLayout};
+use mes_env::{Catalogue, Env};
 use mes_sac::{PolicyNet, PolicyWorkspace, forward_one, scale_action};
 use mes_sim::{ControlStack, TickInput, TickRecord};
 
@@ -50,7 +50,7 @@ impl Controller {
         let env = config.env.quadruped().with_context(|| format!("{}: building its env", ck.display()))?;
         check_actor_fits(&actor, env.columns().len(), JOINTS, &ck)?;
         let stack = ControlStack::of(&env)?;
-        let obs_names = column_names(env.layout());
+        let obs_names = env.layout().column_names();
         let joint_names = env.model().joints().iter().map(|j| j.name.clone()).collect();
         // The task's phase clock at a reset: the trot's RSI draws it; a
         // controller starts the gait cycle at 0 unless told otherwise.
@@ -143,15 +143,6 @@ impl Controller {
     pub fn action(&self) -> &[f64; JOINTS] {
         self.stack.action()
     }
-}
-
-/// `name` for a one-column variable, `name[i]` for each column of a wider one.
-fn column_names(layout: &ObsLayout) -> Vec<String> {
-    layout
-        .vars()
-        .iter()
-        .flat_map(|v| (0..v.width).map(move |i| if v.width == 1 { v.name.clone() } else { format!("{}[{i}]", v.name) }))
-        .collect()
 }
 
 /// A rapier episode of a policy, tick by tick: what a [`Controller`]

@@ -70,14 +70,7 @@ impl PyEnv {
     fn new(config: PathBuf, overrides: &str) -> PyResult<Self> {
         let run = config_with(&config, overrides)?;
         let env = run.make_env().map_err(pipeline_err)?;
-        let names = env
-            .layout()
-            .vars()
-            .iter()
-            .flat_map(|v| {
-                (0..v.width).map(move |i| if v.width == 1 { v.name.clone() } else { format!("{}[{i}]", v.name) })
-            })
-            .collect();
+        let names = env.layout().column_names();
         let action = vec![0.0; env.action_space().dim()];
         Ok(Self { env, names, action })
     }
